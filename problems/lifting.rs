@@ -263,6 +263,8 @@ pub const GUESS_POSTURE_DEG: [f64; 5] = [75.0, 70.0, 80.0, -140.0, 60.0];
 
 /// Frame of the wrist in the chain.
 pub const WRIST: usize = 6;
+/// Index of the elevating constraint ẏ_w ≥ 0 among the path constraints.
+const ELEVATING: usize = 5;
 const JOINTS: [&str; 5] = ["ankle", "knee", "hip", "shoulder", "elbow"];
 
 /// The DH table of paper Table 1 with the segments, head and box.
@@ -429,7 +431,7 @@ impl Problem for Lifting {
     }
     fn controls(&self) -> Vec<Var> {
         let mut v: Vec<Var> = (0..5)
-            .map(|j| Var::new(&format!("qdd{} {}", j + 1, JOINTS[j]), "rad/s^2").scale(10.0))
+            .map(|j| Var::new(&format!("qdd{} {}", j + 1, JOINTS[j]), "rad/s^2").scale(50.0))
             .collect();
         v.extend((0..5).map(|j| {
             let m = self.params.torque_max[j];
@@ -449,6 +451,15 @@ impl Problem for Lifting {
                 .scale(0.1)
         }));
         v
+    }
+    /// At the two ends the lift is at rest, so ẏ_w = 0 there by the boundary conditions:
+    /// imposing the elevating constraint again would duplicate them.
+    fn path_bounds(&self, i: usize, s: f64, declared: (f64, f64)) -> (f64, f64) {
+        if i == ELEVATING && (s == 0.0 || s == 1.0) {
+            (f64::NEG_INFINITY, f64::INFINITY)
+        } else {
+            declared
+        }
     }
     fn boundary_constraints(&self) -> Vec<Var> {
         let (s, e) = (self.params.wrist_start, self.params.wrist_end);
@@ -483,7 +494,7 @@ impl Problem for Lifting {
         for j in 0..5 {
             g[j] = tau[j] - id[j];
         }
-        g[5] = self.chain.point_velocity(q, qd, WRIST, 0.0)[1];
+        g[ELEVATING] = self.chain.point_velocity(q, qd, WRIST, 0.0)[1];
         let wrist = self.chain.point(q, WRIST, 0.0);
         for (i, &(frame, off)) in self.points.iter().enumerate() {
             g[6 + i] = self.clearance(q, wrist, frame, off);

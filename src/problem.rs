@@ -175,6 +175,15 @@ pub trait Problem: Send + Sync {
     fn path_constraints(&self) -> Vec<Var> {
         Vec::new()
     }
+    /// Bounds of path constraint `i` at normalised time `s ∈ [0, 1]` (0 at `t0`, 1 at `tf`);
+    /// `declared` are the bounds of [`Problem::path_constraints`], used everywhere by default.
+    ///
+    /// Return infinite bounds to lift a constraint at a point, e.g. where the boundary
+    /// conditions already imply it: a constraint imposed twice has no unique multiplier, and
+    /// the SQP's Newton steps need one.
+    fn path_bounds(&self, _i: usize, _s: f64, declared: (f64, f64)) -> (f64, f64) {
+        declared
+    }
     /// Boundary constraints with their bounds.
     fn boundary_constraints(&self) -> Vec<Var> {
         Vec::new()

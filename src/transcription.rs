@@ -686,10 +686,11 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
     fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
         let mut lo = vec![0.0; self.n_defects()];
         let mut hi = vec![0.0; self.n_defects()];
-        for _ in 0..self.n_points() {
-            for g in &self.path {
-                lo.push(g.lower);
-                hi.push(g.upper);
+        for &s in &self.points {
+            for (i, g) in self.path.iter().enumerate() {
+                let (l, h) = self.problem.path_bounds(i, s, (g.lower, g.upper));
+                lo.push(l);
+                hi.push(h);
             }
         }
         for b in &self.boundary {

@@ -208,6 +208,16 @@ impl Convexifier {
         (v, Convexity::Unverified(mu0))
     }
 
+    /// `vals` without `μ J_Eᵀ J_E`: on the face of the equality rows that term and its
+    /// gradient shift cancel. The diagonal part (μ on variables held at a bound, with no
+    /// gradient shift) stays: the convexity check counted on it.
+    pub fn without_augmentation(&self, vals: &[f64]) -> Vec<f64> {
+        let mut v = vals.to_vec();
+        let end = v.len() - self.n;
+        v[self.n_elem..end].iter_mut().for_each(|x| *x = 0.0);
+        v
+    }
+
     /// Element-wise clamped values (the fallback), with no gradient shift.
     pub fn clamped(
         &self,

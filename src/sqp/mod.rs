@@ -582,6 +582,23 @@ impl<'a> Sqp<'a> {
                 let _ = steered;
             }
             let _ = dmax0;
+            // Refine the interior-point answer on its active set (not for an unverified
+            // Hessian: on a face where it is indefinite the exact KKT point is a saddle). On
+            // that face the augmented term is constant, so the plain Hessian and gradient
+            // give the same step, better conditioned, and the true multipliers.
+            let mut polished = false;
+            if !matches!(convexity, convexify::Convexity::Unverified(_)) {
+                let h_face = self.convex.without_augmentation(&h);
+                let face = QpArgs {
+                    h: &h_face,
+                    g: &g,
+                    ..qp_args
+                };
+                if let Some(ps) = self.qp.polish(&face.data(rho, prox), &s) {
+                    s = ps;
+                    polished = true;
+                }
+            }
             let dmax = s.d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let box_active = dmax >= 0.99 * trust;
             if kkt.primal > self.set.tol && viol0 - slack <= 1e-6 * viol0 && !box_active {
@@ -713,6 +730,28 @@ impl<'a> Sqp<'a> {
             // The subproblem's multipliers are the best estimate whatever the step length:
             // blending with old ones after a short step would keep a stale Hessian.
             lam.copy_from_slice(&s.lambda);
+            // With the augmented term the subproblem's multipliers are shifted by its
+            // gradient, μ(c + J d − target) on the weighed rows and μ d on held bounds; the
+            // multipliers of the linearised constraints are the sum. Without this shift the
+            // small residuals Clarabel leaves, times a large μ, show up as dual infeasibility.
+            if let (false, convexify::Convexity::Exact(mu) | convexify::Convexity::Unverified(mu)) =
+                (polished, convexity)
+            {
+                let mut r: Vec<f64> = resid.iter().map(|v| v.unwrap_or(0.0)).collect();
+                for (&(row, col), v) in self.nlp.structure().jac.iter().zip(&jv) {
+                    if resid[row].is_some() {
+                        r[row] += v * s.d[col];
+                    }
+                }
+                for (l, ri) in lam.iter_mut().zip(&r) {
+                    *l += mu * ri;
+                }
+                for (j, &held) in bound_active.iter().enumerate() {
+                    if held {
+                        s.z[j] += mu * s.d[j];
+                    }
+                }
+            }
             // A multiplier of the step box is not a bound multiplier of the NLP: keeping it
             // would cancel the dual residual and report a box-limited step as converged.
             for j in 0..self.n {

@@ -13,6 +13,8 @@
 //! The sparsity pattern is built once; each iteration only refills values, and the Clarabel
 //! solver is kept alive across iterations (data updates keep its symbolic factorisation).
 
+mod polish;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -119,6 +121,9 @@ pub struct ElasticQp {
     a_pat: Pattern,
     /// Number of Hessian entries given by the caller (the diagonal follows them).
     nh: usize,
+    /// The caller's Hessian and Jacobian entries (for polishing).
+    hess: Vec<(usize, usize)>,
+    jac: Vec<(usize, usize)>,
     /// For each Jacobian entry: its constraint row.
     j_rows: Vec<usize>,
     /// Row in A of each constraint's upper and lower side, if finite.
@@ -189,6 +194,8 @@ impl ElasticQp {
             p_pat,
             a_pat,
             nh: hess.len(),
+            hess: hess.to_vec(),
+            jac: jac.to_vec(),
             j_rows: jac.iter().map(|e| e.0).collect(),
             up_row,
             lo_row,
