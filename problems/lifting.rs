@@ -157,9 +157,14 @@ impl Validate for LiftingParams {
                 ));
             }
         }
-        for (name, v) in [("box_mass", self.box_mass), ("w_reg", self.w_reg)] {
+        for (name, v, unit) in [
+            ("box_mass", self.box_mass, " kg"),
+            ("w_reg", self.w_reg, " (N·m)²"),
+        ] {
             if !(v >= 0.0 && v.is_finite()) {
-                return Err(format!("'{name}' = {v} is out of range: it must be ≥ 0"));
+                return Err(format!(
+                    "'{name}' = {v} is out of range: it must be ≥ 0{unit}"
+                ));
             }
         }
         for j in 0..5 {

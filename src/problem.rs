@@ -212,6 +212,253 @@ pub trait Problem: Send + Sync {
     }
 }
 
+/// A problem definition that cannot be solved as written: the message names the quantity and
+/// what is wrong with it.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct DefinitionError(pub String);
+
+/// The kinds of declared quantity, as messages name them.
+pub(crate) const KINDS: [&str; 5] = [
+    "state",
+    "control",
+    "parameter",
+    "path constraint",
+    "boundary constraint",
+];
+
+/// Checks what a problem declares before anything is evaluated: every bound is a number, no
+/// lower bound is above its upper bound, every given scale is positive and finite, and the
+/// horizon is not empty.
+// Negated comparisons on purpose: a NaN must fail every check.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+pub fn check_declarations<P: Problem>(p: &P) -> Result<(), DefinitionError> {
+    let groups = [
+        p.states(),
+        p.controls(),
+        p.parameters(),
+        p.path_constraints(),
+        p.boundary_constraints(),
+    ];
+    for (kind, vars) in KINDS.iter().zip(&groups) {
+        for v in vars {
+            let what = format!("{kind} '{}'", v.name);
+            if v.lower.is_nan() || v.upper.is_nan() {
+                return Err(DefinitionError(format!(
+                    "{what} has a NaN bound [{}, {}]",
+                    v.lower, v.upper
+                )));
+            }
+            if v.lower > v.upper {
+                return Err(DefinitionError(format!(
+                    "{what} has its lower bound {} above its upper bound {} {}: use bounds(lower, upper) with lower ≤ upper",
+                    v.lower, v.upper, v.unit
+                )));
+            }
+            if v.lower == f64::INFINITY || v.upper == f64::NEG_INFINITY {
+                return Err(DefinitionError(format!(
+                    "{what} has bounds [{}, {}] that no finite value satisfies",
+                    v.lower, v.upper
+                )));
+            }
+            if let Some(s) = v.scale
+                && !(s > 0.0 && s.is_finite())
+            {
+                return Err(DefinitionError(format!(
+                    "{what} has scale {s}: a scale must be a positive finite number (a typical magnitude in {})",
+                    v.unit
+                )));
+            }
+        }
+    }
+    match p.horizon() {
+        Horizon::Fixed { t0, tf } => {
+            if !(t0.is_finite() && tf.is_finite() && tf > t0) {
+                return Err(DefinitionError(format!(
+                    "the horizon [t0, tf] = [{t0}, {tf}] is empty or not finite: tf must be a finite time after t0"
+                )));
+            }
+        }
+        Horizon::FreeFinal {
+            t0,
+            lower,
+            upper,
+            guess,
+        } => {
+            if !t0.is_finite() || lower.is_nan() || upper.is_nan() || !guess.is_finite() {
+                return Err(DefinitionError(format!(
+                    "the free final time has t0 = {t0}, bounds [{lower}, {upper}] and guess {guess}: t0 and the guess must be finite and the bounds numbers"
+                )));
+            }
+            if lower > upper {
+                return Err(DefinitionError(format!(
+                    "the free final time has its lower bound {lower} above its upper bound {upper}"
+                )));
+            }
+            if !(upper > t0) {
+                return Err(DefinitionError(format!(
+                    "the free final time's upper bound {upper} is not after t0 = {t0}: the horizon would be empty"
+                )));
+            }
+            if !(guess.clamp(lower, upper) > t0) {
+                return Err(DefinitionError(format!(
+                    "the free final time's guess {guess} (within its bounds [{lower}, {upper}]) is not after t0 = {t0}"
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A problem with its initial guess perturbed, for robustness studies: each state and control
+/// of the guess moves by `amplitude` × its scale × a smooth random function of time, each
+/// parameter and a free final time by `amplitude` × its scale × a random number in [−1, 1].
+/// The same `seed` gives the same perturbation; the transcription clips the perturbed guess to
+/// the bounds (and says so). Everything else is `inner`'s.
+pub struct Perturbed<'a, P> {
+    pub inner: &'a P,
+    pub seed: u64,
+    pub amplitude: f64,
+}
+
+impl<'a, P: Problem> Perturbed<'a, P> {
+    pub fn new(inner: &'a P, seed: u64, amplitude: f64) -> Self {
+        Perturbed {
+            inner,
+            seed,
+            amplitude,
+        }
+    }
+    /// Random numbers in [−1, 1] for the stream `stream` of this seed.
+    fn numbers(&self, stream: u64, count: usize) -> Vec<f64> {
+        let mut state = self
+            .seed
+            .wrapping_mul(0x2545_F491_4F6C_DD1D)
+            .wrapping_add(stream.wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        (0..count)
+            .map(|_| {
+                state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+                let mut z = state;
+                z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+                z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+                z ^= z >> 31;
+                2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+            })
+            .collect()
+    }
+}
+
+impl<P: Problem> Problem for Perturbed<'_, P> {
+    fn name(&self) -> &str {
+        self.inner.name()
+    }
+    fn states(&self) -> Vec<Var> {
+        self.inner.states()
+    }
+    fn controls(&self) -> Vec<Var> {
+        self.inner.controls()
+    }
+    fn parameters(&self) -> Vec<Var> {
+        self.inner.parameters()
+    }
+    fn path_constraints(&self) -> Vec<Var> {
+        self.inner.path_constraints()
+    }
+    fn boundary_constraints(&self) -> Vec<Var> {
+        self.inner.boundary_constraints()
+    }
+    fn horizon(&self) -> Horizon {
+        match self.inner.horizon() {
+            Horizon::FreeFinal {
+                t0,
+                lower,
+                upper,
+                guess,
+            } => {
+                let scale = guess.abs().max(1e-3);
+                let r = self.numbers(3, 1)[0];
+                let moved = (guess + self.amplitude * scale * r).clamp(lower, upper);
+                // Never onto t0: an empty horizon is no guess.
+                let guess = if moved > t0 { moved } else { guess };
+                Horizon::FreeFinal {
+                    t0,
+                    lower,
+                    upper,
+                    guess,
+                }
+            }
+            h => h,
+        }
+    }
+    fn guess(&self) -> Guess {
+        let inner = self.inner.guess();
+        let vars: Vec<Var> = self
+            .inner
+            .states()
+            .into_iter()
+            .chain(self.inner.controls())
+            .collect();
+        let nx = self.inner.states().len();
+        let h = self.inner.horizon();
+        let (t0, tf) = (h.t0(), h.tf_guess());
+        // The inner guess is stretched over the perturbed horizon.
+        let tf_moved = self.horizon().tf_guess();
+        // Per variable: an offset and two sine modes with random phases.
+        let coef = self.numbers(1, 4 * vars.len());
+        let amp = self.amplitude;
+        let scales: Vec<f64> = vars.iter().map(Var::effective_scale).collect();
+        Guess::Function(Box::new(move |t| {
+            let s = if tf_moved > t0 {
+                (t - t0) / (tf_moved - t0)
+            } else {
+                0.0
+            };
+            let (mut x, mut u) = inner.at(t0 + s * (tf - t0), t0, tf);
+            let tau = std::f64::consts::TAU;
+            let shift = |k: usize| {
+                let c = &coef[4 * k..4 * k + 4];
+                amp * scales[k]
+                    * (0.5 * c[0]
+                        + 0.3 * (0.5 * tau * s + c[1] * tau).sin()
+                        + 0.2 * (c[2] * 2.0 * tau * s + c[3] * tau).sin())
+            };
+            for (k, v) in x.iter_mut().enumerate().take(nx) {
+                *v += shift(k);
+            }
+            for (k, v) in u.iter_mut().enumerate().take(scales.len() - nx) {
+                *v += shift(nx + k);
+            }
+            (x, u)
+        }))
+    }
+    fn parameter_guess(&self) -> Vec<f64> {
+        let params = self.inner.parameters();
+        let r = self.numbers(2, params.len());
+        self.inner
+            .parameter_guess()
+            .iter()
+            .zip(&params)
+            .zip(&r)
+            .map(|((g, v), r)| g + self.amplitude * v.effective_scale() * r)
+            .collect()
+    }
+    fn dynamics<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], dx: &mut [D]) {
+        self.inner.dynamics(t, x, u, p, dx)
+    }
+    fn path<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], g: &mut [D]) {
+        self.inner.path(t, x, u, p, g)
+    }
+    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
+        self.inner.boundary(e, b)
+    }
+    fn running_cost<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D]) -> D {
+        self.inner.running_cost(t, x, u, p)
+    }
+    fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
+        self.inner.terminal_cost(e)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

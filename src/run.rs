@@ -2,7 +2,7 @@
 
 use crate::Problem;
 use crate::solution::{Solution, SolutionError};
-use crate::sqp::{self, PrintLog, SqpSettings};
+use crate::sqp::{self, Observer, PrintLog, SqpSettings};
 use crate::transcription::{Method, Transcription};
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
@@ -37,6 +37,10 @@ pub enum RunError {
     Params { path: PathBuf, message: String },
     #[error("{0}")]
     Option(String),
+    /// The problem as written cannot be solved: a declaration, the guess, or a function
+    /// that is not finite at the guess.
+    #[error("problem '{problem}': {message}")]
+    Definition { problem: String, message: String },
     #[error(transparent)]
     Output(#[from] SolutionError),
     #[error("cannot draw figure {name}: {message}")]
@@ -62,8 +66,43 @@ pub fn read_params<T: DeserializeOwned + Validate + Default>(
         message,
     };
     let text = std::fs::read_to_string(path).map_err(|e| err(format!("cannot be read: {e}")))?;
-    let value: T = toml::from_str(&text).map_err(|e| err(e.message().to_string()))?;
-    value.validate().map_err(err)?;
+    parse_params(&text).map_err(err)
+}
+
+/// Parses and validates parameters of type `T` from TOML text. The error names the line and
+/// the field: `line 2, field 'box_mass': invalid type: string "heavy", expected f64`. Never
+/// panics, whatever the text.
+pub fn parse_params<T: DeserializeOwned + Validate>(text: &str) -> Result<T, String> {
+    let value: T = toml::from_str(text).map_err(|e| {
+        let message = e.message().trim_end().to_string();
+        let Some(span) = e.span() else {
+            return message;
+        };
+        let mut start = span.start.min(text.len());
+        while !text.is_char_boundary(start) {
+            start -= 1;
+        }
+        // The line of the error and, when it is a `key = value` line, its key.
+        let line_start = text[..start].rfind('\n').map_or(0, |i| i + 1);
+        let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
+        let line_no = text[..start].matches('\n').count() + 1;
+        let line = &text[line_start..line_end];
+        let key = line
+            .split_once('=')
+            .map(|(k, _)| k.trim().trim_matches('"'))
+            .filter(|k| {
+                !k.is_empty()
+                    && k.chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+            });
+        match key {
+            Some(k) if !message.contains(&format!("`{k}`")) => {
+                format!("line {line_no}, field '{k}': {message}")
+            }
+            _ => format!("line {line_no}: {message}"),
+        }
+    })?;
+    value.validate()?;
     Ok(value)
 }
 
@@ -83,13 +122,27 @@ pub fn no_params_or_variant(name: &str, opts: &SolveOptions) -> Result<(), RunEr
 }
 
 /// Transcribes and solves `problem`, collecting the solution and its trajectory figure.
+///
+/// The problem's declarations and its guess are checked first ([`Transcription::try_new`],
+/// [`Transcription::check_guess`]): an ill-defined problem is a [`RunError::Definition`]
+/// before any solve; a guess outside the bounds is clipped, with a warning printed (unless
+/// quiet) and kept in [`Solution::warnings`].
 pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
-    let tr = Transcription::new(problem, opts.method, opts.intervals);
+    let definition = |e: crate::problem::DefinitionError| RunError::Definition {
+        problem: problem.name().to_string(),
+        message: e.0,
+    };
+    let tr = Transcription::try_new(problem, opts.method, opts.intervals).map_err(definition)?;
+    let warnings = tr.check_guess().map_err(definition)?;
     let mut log = PrintLog {
         quiet: !opts.settings.verbose,
     };
+    for w in &warnings {
+        log.warn(w);
+    }
     let result = sqp::solve(&tr, &opts.settings, &mut log);
-    let solution = Solution::new(&tr, &result);
+    let mut solution = Solution::new(&tr, &result);
+    solution.warnings = warnings;
     let svg = crate::plot::trajectory_svg(&solution).map_err(|message| RunError::Plot {
         name: "trajectory.svg".into(),
         message,

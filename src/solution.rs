@@ -62,6 +62,9 @@ pub struct Solution {
     pub path_values: Vec<Vec<f64>>,
     /// The most violated constraints when not feasible.
     pub violations: Vec<Violation>,
+    /// What was wrong with the input but could be fixed (a guess outside its bounds, clipped).
+    #[serde(default)]
+    pub warnings: Vec<String>,
     pub history: Vec<IterationLog>,
 }
 
@@ -124,6 +127,7 @@ impl Solution {
             boundary_multipliers: r.lambda[n_def + np_ * ng..].to_vec(),
             path_values,
             violations: r.violations.clone(),
+            warnings: Vec::new(),
             history: r.history.clone(),
         }
     }
@@ -251,6 +255,9 @@ impl Solution {
         );
         if !self.message.is_empty() {
             s.push_str(&format!("  {}\n", self.message));
+        }
+        for w in &self.warnings {
+            s.push_str(&format!("  warning: {w}\n"));
         }
         if !self.violations.is_empty() {
             s.push_str("  most violated constraints:\n");

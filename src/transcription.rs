@@ -17,7 +17,9 @@
 use crate::Scalar;
 use crate::derivatives::{self, LocalFunction, LocalPattern};
 use crate::nlp::{Derivatives, EvalError, Nlp, Structure};
-use crate::problem::{Endpoints, Horizon, Problem, Var};
+use crate::problem::{
+    DefinitionError, Endpoints, Horizon, KINDS, Problem, Var, check_declarations,
+};
 use serde::{Deserialize, Serialize};
 
 /// A collocation method.
@@ -185,15 +187,58 @@ pub struct Transcription<'a, P: Problem> {
 
 impl<'a, P: Problem> Transcription<'a, P> {
     /// Transcribes `problem` with `intervals` uniform mesh intervals.
+    ///
+    /// Panics with the message of [`Transcription::try_new`]'s error on an ill-defined
+    /// problem; the command line and [`crate::run::solve`] use `try_new`.
     pub fn new(problem: &'a P, method: Method, intervals: usize) -> Self {
+        Self::try_new(problem, method, intervals).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Transcribes `problem` with `intervals` uniform mesh intervals, after checking its
+    /// declarations ([`check_declarations`]) and that there is at least one interval.
+    pub fn try_new(
+        problem: &'a P,
+        method: Method,
+        intervals: usize,
+    ) -> Result<Self, DefinitionError> {
+        if intervals == 0 {
+            return Err(DefinitionError(
+                "the mesh needs at least 1 interval, got 0".into(),
+            ));
+        }
         let mesh = (0..=intervals)
             .map(|k| k as f64 / intervals as f64)
             .collect();
-        Self::with_mesh(problem, method, mesh)
+        Self::try_with_mesh(problem, method, mesh)
     }
 
-    /// Transcribes on a given normalised mesh (increasing, from 0 to 1).
+    /// Transcribes on a given normalised mesh (increasing, from 0 to 1); panics on an
+    /// ill-defined problem or mesh (see [`Transcription::try_with_mesh`]).
     pub fn with_mesh(problem: &'a P, method: Method, mesh: Vec<f64>) -> Self {
+        Self::try_with_mesh(problem, method, mesh).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Transcribes on a given normalised mesh after checking the problem's declarations and
+    /// the mesh (at least two nodes, strictly increasing from 0 to 1).
+    pub fn try_with_mesh(
+        problem: &'a P,
+        method: Method,
+        mesh: Vec<f64>,
+    ) -> Result<Self, DefinitionError> {
+        if mesh.len() < 2
+            || mesh[0] != 0.0
+            || mesh[mesh.len() - 1] != 1.0
+            || mesh.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan())
+        {
+            return Err(DefinitionError(format!(
+                "the normalised mesh must increase strictly from 0 to 1 with at least two nodes, got {mesh:?}"
+            )));
+        }
+        check_declarations(problem)?;
+        Ok(Self::build(problem, method, mesh))
+    }
+
+    fn build(problem: &'a P, method: Method, mesh: Vec<f64>) -> Self {
         let (states, controls, parameters) =
             (problem.states(), problem.controls(), problem.parameters());
         let (path, boundary) = (problem.path_constraints(), problem.boundary_constraints());
@@ -547,13 +592,7 @@ impl<'a, P: Problem> Transcription<'a, P> {
 
     fn check_point(&self, j: usize, w: &[f64], out: &[f64], tf: f64) -> Result<(), EvalError> {
         if let Some(r) = out.iter().position(|v| !v.is_finite()) {
-            let what = if r < self.nx {
-                format!("the dynamics of state '{}'", self.states[r].name)
-            } else if r < self.nx + self.ng {
-                format!("path constraint '{}'", self.path[r - self.nx].name)
-            } else {
-                "the running cost".to_string()
-            };
+            let what = self.point_output_name(r);
             return Err(EvalError(format!(
                 "{what} is {} at t = {:.6} (collocation point {j}) with {}",
                 out[r],
@@ -579,14 +618,52 @@ impl<'a, P: Problem> Transcription<'a, P> {
             .join(", ")
     }
 
-    fn check_boundary(&self, out: &[f64]) -> Result<(), EvalError> {
+    fn boundary_output_name(&self, r: usize) -> String {
+        if r < self.nb {
+            format!("boundary constraint '{}'", self.boundary[r].name)
+        } else {
+            "the terminal cost".to_string()
+        }
+    }
+
+    fn check_boundary(&self, w: &[f64], out: &[f64]) -> Result<(), EvalError> {
         if let Some(r) = out.iter().position(|v| !v.is_finite()) {
-            let what = if r < self.nb {
-                format!("boundary constraint '{}'", self.boundary[r].name)
-            } else {
-                "the terminal cost".to_string()
-            };
-            return Err(EvalError(format!("{what} is {}", out[r])));
+            return Err(EvalError(format!(
+                "{} is {} at the endpoints with {}",
+                self.boundary_output_name(r),
+                out[r],
+                self.describe_boundary_inputs(w)
+            )));
+        }
+        Ok(())
+    }
+
+    fn check_boundary_derivatives(
+        &self,
+        w: &[f64],
+        jac: &[f64],
+        h: &[f64],
+        active: &[usize],
+    ) -> Result<(), EvalError> {
+        let nw = w.len();
+        if let Some(k) = jac.iter().position(|v| !v.is_finite()) {
+            return Err(EvalError(format!(
+                "the derivative of {} with respect to {} is {} at the endpoints with {}",
+                self.boundary_output_name(k / nw),
+                self.boundary_input_name(k % nw),
+                jac[k],
+                self.describe_boundary_inputs(w)
+            )));
+        }
+        let na = active.len();
+        if let Some(k) = h.iter().position(|v| !v.is_finite()) {
+            return Err(EvalError(format!(
+                "a second derivative of the boundary constraints or terminal cost with respect to {} and {} is {} at the endpoints with {}",
+                self.boundary_input_name(active[k / na]),
+                self.boundary_input_name(active[k % na]),
+                h[k],
+                self.describe_boundary_inputs(w)
+            )));
         }
         Ok(())
     }
@@ -610,6 +687,251 @@ impl<'a, P: Problem> Transcription<'a, P> {
         let off = n_def + self.n_points() * ng;
         c[off..off + self.nb].copy_from_slice(&bout[..self.nb]);
         f + bout[self.nb]
+    }
+
+    /// The guess at the collocation points as the problem gives it (missing entries 0, extra
+    /// ones dropped: [`Transcription::check_guess`] reports both as errors).
+    fn raw_initial_point(&self) -> Vec<f64> {
+        let guess = self.problem.guess();
+        let (t0, tf) = (self.t0(), self.tf_guess_clipped());
+        let mut x = Vec::with_capacity(self.n());
+        for j in 0..self.n_points() {
+            let (xs, us) = guess.at(self.time_of(j, tf), t0, tf);
+            x.extend(xs.iter().take(self.nx));
+            x.extend(std::iter::repeat_n(0.0, self.nx.saturating_sub(xs.len())));
+            x.extend(us.iter().take(self.nu));
+            x.extend(std::iter::repeat_n(0.0, self.nu.saturating_sub(us.len())));
+        }
+        let mut pg = self.problem.parameter_guess();
+        pg.resize(self.np, 0.0);
+        x.extend(pg);
+        if self.free {
+            x.push(tf);
+        }
+        x
+    }
+
+    /// The final time of the guess, within its bounds.
+    fn tf_guess_clipped(&self) -> f64 {
+        match self.horizon {
+            Horizon::Fixed { tf, .. } => tf,
+            Horizon::FreeFinal {
+                lower,
+                upper,
+                guess,
+                ..
+            } => guess.clamp(lower, upper),
+        }
+    }
+
+    /// Checks the initial guess before a solve: the guess returns as many states, controls
+    /// and parameters as the problem declares, all finite; and the dynamics, constraints and
+    /// costs evaluate to finite values and derivatives there. Returns one warning per
+    /// quantity whose guess is outside its bounds (the guess is clipped to them).
+    pub fn check_guess(&self) -> Result<Vec<String>, DefinitionError> {
+        let guess = self.problem.guess();
+        let (t0, tf) = (self.t0(), self.tf_guess_clipped());
+        let names = |vars: &[Var]| {
+            if vars.is_empty() {
+                return String::new();
+            }
+            let list: Vec<&str> = vars.iter().map(|v| v.name.as_str()).collect();
+            format!(" ({})", list.join(", "))
+        };
+        let mut warnings = Vec::new();
+        let (lo, hi) = self.variable_bounds();
+        let raw = self.raw_initial_point();
+        for j in 0..self.n_points() {
+            let t = self.time_of(j, tf);
+            let (xs, us) = guess.at(t, t0, tf);
+            for (kind, got, vars) in [
+                ("states", xs.len(), &self.states),
+                ("controls", us.len(), &self.controls),
+            ] {
+                if got != vars.len() {
+                    return Err(DefinitionError(format!(
+                        "the guess returns {got} {kind} at t = {t:.6} but the problem declares {}{}",
+                        vars.len(),
+                        names(vars)
+                    )));
+                }
+            }
+        }
+        let pg = self.problem.parameter_guess().len();
+        if pg != self.np {
+            return Err(DefinitionError(format!(
+                "parameter_guess returns {pg} values but the problem declares {} parameters{}",
+                self.np,
+                names(&self.parameters)
+            )));
+        }
+        // Non-finite entries, then entries outside the bounds (one warning per quantity).
+        let per = self.nx + self.nu;
+        let n_traj = self.n_points() * per;
+        if let Some(i) = raw.iter().position(|v| !v.is_finite()) {
+            let (what, at) = self.guess_entry(i, tf);
+            return Err(DefinitionError(format!(
+                "the guess of {what}{at} is {}",
+                raw[i]
+            )));
+        }
+        let mut quantity = |first: usize, stride: usize, count: usize| {
+            let idx: Vec<usize> = (0..count).map(|k| first + k * stride).collect();
+            let out: Vec<usize> = idx
+                .iter()
+                .copied()
+                .filter(|&i| raw[i] < lo[i] || raw[i] > hi[i])
+                .collect();
+            if let Some(&i) = out.first() {
+                let (what, at) = self.guess_entry(i, tf);
+                let points = if count > 1 {
+                    format!(
+                        " at {} of {count} points (first{at}: {})",
+                        out.len(),
+                        raw[i]
+                    )
+                } else {
+                    format!(" ({})", raw[i])
+                };
+                warnings.push(format!(
+                    "the guess of {what} is outside its bounds [{}, {}]{points}; clipped to the bounds",
+                    lo[i], hi[i]
+                ));
+            }
+        };
+        for r in 0..per {
+            quantity(r, per, self.n_points());
+        }
+        for r in 0..self.np + self.free as usize {
+            quantity(n_traj + r, 1, 1);
+        }
+        if let Horizon::FreeFinal {
+            lower,
+            upper,
+            guess,
+            ..
+        } = self.horizon
+            && !(lower..=upper).contains(&guess)
+        {
+            warnings.push(format!(
+                "the guess of the final time is outside its bounds [{lower}, {upper}] ({guess}); clipped to the bounds"
+            ));
+        }
+        let x0 = self.initial_point();
+        let at_guess = |e: EvalError| DefinitionError(format!("at the initial guess, {e}"));
+        let mut c = vec![0.0; self.m()];
+        self.eval(&x0, &mut c).map_err(at_guess)?;
+        let mut d = Derivatives::default();
+        self.eval_derivatives(&x0, 1.0, &vec![1.0; self.m()], &mut d)
+            .map_err(at_guess)?;
+        Ok(warnings)
+    }
+
+    /// `("state 'x'", " at t = 0.5")` for entry `i` of the NLP vector.
+    fn guess_entry(&self, i: usize, tf: f64) -> (String, String) {
+        let per = self.nx + self.nu;
+        if i < self.n_points() * per {
+            let (j, r) = (i / per, i % per);
+            let what = if r < self.nx {
+                format!("{} '{}'", KINDS[0], self.states[r].name)
+            } else {
+                format!("{} '{}'", KINDS[1], self.controls[r - self.nx].name)
+            };
+            (what, format!(" at t = {:.6}", self.time_of(j, tf)))
+        } else if i < self.n_points() * per + self.np {
+            let r = i - self.n_points() * per;
+            (
+                format!("{} '{}'", KINDS[2], self.parameters[r].name),
+                String::new(),
+            )
+        } else {
+            ("the final time".into(), String::new())
+        }
+    }
+
+    /// The name of local input `c` of a point function.
+    fn point_input_name(&self, c: usize) -> String {
+        let (nx, nu, np) = (self.nx, self.nu, self.np);
+        if c < nx {
+            format!("state '{}'", self.states[c].name)
+        } else if c < nx + nu {
+            format!("control '{}'", self.controls[c - nx].name)
+        } else if c < nx + nu + np {
+            format!("parameter '{}'", self.parameters[c - nx - nu].name)
+        } else {
+            "the final time".into()
+        }
+    }
+
+    /// The name of local input `c` of the boundary function.
+    fn boundary_input_name(&self, c: usize) -> String {
+        let (nx, np) = (self.nx, self.np);
+        if c < nx {
+            format!("state '{}' at t0", self.states[c].name)
+        } else if c < 2 * nx {
+            format!("state '{}' at tf", self.states[c - nx].name)
+        } else if c < 2 * nx + np {
+            format!("parameter '{}'", self.parameters[c - 2 * nx].name)
+        } else {
+            "the final time".into()
+        }
+    }
+
+    /// The name of output `r` of a point function.
+    fn point_output_name(&self, r: usize) -> String {
+        if r < self.nx {
+            format!("the dynamics of state '{}'", self.states[r].name)
+        } else if r < self.nx + self.ng {
+            format!("path constraint '{}'", self.path[r - self.nx].name)
+        } else {
+            "the running cost".to_string()
+        }
+    }
+
+    /// An error for the first non-finite first or second derivative of point `j`, if any.
+    #[allow(clippy::too_many_arguments)]
+    fn check_point_derivatives(
+        &self,
+        j: usize,
+        w: &[f64],
+        jac: &[f64],
+        h: &[f64],
+        active: &[usize],
+        tf: f64,
+    ) -> Result<(), EvalError> {
+        let nw = w.len();
+        if let Some(k) = jac.iter().position(|v| !v.is_finite()) {
+            let (r, c) = (k / nw, k % nw);
+            return Err(EvalError(format!(
+                "the derivative of {} with respect to {} is {} at t = {:.6} (collocation point {j}) with {}",
+                self.point_output_name(r),
+                self.point_input_name(c),
+                jac[k],
+                self.time_of(j, tf),
+                self.describe_inputs(w)
+            )));
+        }
+        let na = active.len();
+        if let Some(k) = h.iter().position(|v| !v.is_finite()) {
+            let (a, b) = (active[k / na], active[k % na]);
+            return Err(EvalError(format!(
+                "a second derivative of the dynamics, path constraints or running cost with respect to {} and {} is {} at t = {:.6} (collocation point {j}) with {}",
+                self.point_input_name(a),
+                self.point_input_name(b),
+                h[k],
+                self.time_of(j, tf),
+                self.describe_inputs(w)
+            )));
+        }
+        Ok(())
+    }
+
+    /// The endpoint values, for messages.
+    fn describe_boundary_inputs(&self, w: &[f64]) -> String {
+        (0..w.len())
+            .map(|c| format!("{} = {:.6e}", self.boundary_input_name(c), w[c]))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// The point-function outputs `(F, g, T·L)` at every collocation point.
@@ -698,20 +1020,13 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
         }
         (lo, hi)
     }
+    /// The guess at the collocation points, clipped to the bounds (see
+    /// [`Transcription::check_guess`] for the warnings of the clipping).
     fn initial_point(&self) -> Vec<f64> {
-        let guess = self.problem.guess();
-        let (t0, tf) = (self.t0(), self.horizon.tf_guess());
-        let mut x = Vec::with_capacity(self.n());
-        for j in 0..self.n_points() {
-            let (xs, us) = guess.at(self.time_of(j, tf), t0, tf);
-            x.extend(xs.iter().take(self.nx));
-            x.extend(std::iter::repeat_n(0.0, self.nx.saturating_sub(xs.len())));
-            x.extend(us.iter().take(self.nu));
-            x.extend(std::iter::repeat_n(0.0, self.nu.saturating_sub(us.len())));
-        }
-        x.extend(self.problem.parameter_guess());
-        if self.free {
-            x.push(tf);
+        let mut x = self.raw_initial_point();
+        let (lo, hi) = self.variable_bounds();
+        for ((v, l), h) in x.iter_mut().zip(&lo).zip(&hi) {
+            *v = v.clamp(*l, *h);
         }
         x
     }
@@ -750,7 +1065,7 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
         let bw: Vec<f64> = self.boundary_indices().iter().map(|&i| x[i]).collect();
         let mut bout = vec![0.0; self.nb + 1];
         derivatives::value(&self.boundary_fn(), &bw, &mut bout);
-        self.check_boundary(&bout)?;
+        self.check_boundary(&bw, &bout)?;
         Ok(self.assemble_c(x, &outs, &bout, c))
     }
     fn eval_derivatives(
@@ -787,6 +1102,7 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
                 &mut h,
             );
             self.check_point(j, &w, &o, tf)?;
+            self.check_point_derivatives(j, &w, &jac, &h, act, tf)?;
             Ok((o, jac, h))
         })?;
         let bidx = self.boundary_indices();
@@ -809,7 +1125,8 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
             &mut bj,
             &mut bh,
         );
-        self.check_boundary(&bo)?;
+        self.check_boundary(&bw, &bo)?;
+        self.check_boundary_derivatives(&bw, &bj, &bh, bact)?;
 
         let outs: Vec<Vec<f64>> = locals.iter().map(|l| l.0.clone()).collect();
         d.c.resize(self.m(), 0.0);

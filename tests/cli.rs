@@ -1,4 +1,5 @@
-//! The `predyn` binary: its commands, its outputs and its error messages.
+//! The `predyn` binary: its commands, its outputs and the validation of `show`. The error
+//! messages of bad command lines and parameter files are in `tests/errors.rs`.
 
 use predyn::solution::Solution;
 use std::path::{Path, PathBuf};
@@ -161,88 +162,6 @@ fn a_solve_that_does_not_converge_exits_with_2_and_still_writes() {
 }
 
 #[test]
-fn unknown_problem() {
-    assert_error(
-        &predyn(&["solve", "nope"]),
-        "unknown problem 'nope'; `predyn list` shows the available ones",
-    );
-}
-
-#[test]
-fn unknown_method() {
-    assert_error(
-        &predyn(&["solve", "block_move", "--method", "rk4"]),
-        "unknown method 'rk4' (expected 'hs' or 'trap')",
-    );
-}
-
-#[test]
-fn intervals_out_of_range() {
-    for n in ["0", "100000000"] {
-        assert_error(
-            &predyn(&["solve", "block_move", "--intervals", n]),
-            &format!("--intervals must be between 1 and 20000, got {n}"),
-        );
-    }
-}
-
-#[test]
-fn tolerance_out_of_range() {
-    assert_error(
-        &predyn(&["solve", "block_move", "--tol", "2"]),
-        "--tol must be in (0, 1), got 2",
-    );
-}
-
-#[test]
-fn options_a_problem_does_not_take() {
-    let tmp = TempDir::new("opts");
-    let out = tmp.join("out");
-    let params = tmp.join("p.toml");
-    std::fs::write(&params, "").unwrap();
-    let o = predyn(&[
-        "solve",
-        "block_move",
-        "--out",
-        out.to_str().unwrap(),
-        "--params",
-        params.to_str().unwrap(),
-    ]);
-    assert_error(&o, "problem 'block_move' takes no parameter file");
-    let o = predyn(&[
-        "solve",
-        "block_move",
-        "--out",
-        out.to_str().unwrap(),
-        "--variant",
-        "fast",
-    ]);
-    assert_error(&o, "problem 'block_move' has no variant 'fast'");
-}
-
-#[test]
-fn unwritable_output_directory() {
-    let tmp = TempDir::new("unwritable");
-    let file = tmp.join("a-file");
-    std::fs::write(&file, "not a directory").unwrap();
-    let under = file.join("out");
-    assert_error(
-        &solve_block_move(&under),
-        &format!(
-            "output directory {} cannot be created: Not a directory (os error 20)",
-            under.display()
-        ),
-    );
-    assert_error(
-        &solve_block_move(&file),
-        &format!(
-            "output directory {} cannot be created: File exists (os error 17)",
-            file.display()
-        ),
-    );
-}
-
-#[test]
 fn show_rejects_missing_truncated_and_garbled_solutions() {
     let tmp = TempDir::new("show");
     let dir = tmp.join("good");
@@ -305,13 +224,7 @@ fn show_rejects_missing_truncated_and_garbled_solutions() {
 }
 
 #[test]
-fn usage_errors_exit_with_1_and_help_with_0() {
-    let o = predyn(&["solve"]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("Usage"), "{}", stderr(&o));
-    let o = predyn(&["solve", "block_move", "--intervals", "ten"]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(stderr(&o).contains("invalid value 'ten'"), "{}", stderr(&o));
+fn help_exits_with_0() {
     let o = predyn(&["--help"]);
     assert_eq!(o.status.code(), Some(0));
     assert!(stdout(&o).contains("solve"));
