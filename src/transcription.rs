@@ -727,7 +727,8 @@ impl<'a, P: Problem> Transcription<'a, P> {
     /// Checks the initial guess before a solve: the guess returns as many states, controls
     /// and parameters as the problem declares, all finite; and the dynamics, constraints and
     /// costs evaluate to finite values and derivatives there. Returns one warning per
-    /// quantity whose guess is outside its bounds (the guess is clipped to them).
+    /// quantity whose guess is outside its bounds by more than rounding (the guess is clipped
+    /// to them).
     pub fn check_guess(&self) -> Result<Vec<String>, DefinitionError> {
         let guess = self.problem.guess();
         let (t0, tf) = (self.t0(), self.tf_guess_clipped());
@@ -777,10 +778,13 @@ impl<'a, P: Problem> Transcription<'a, P> {
         }
         let mut quantity = |first: usize, stride: usize, count: usize| {
             let idx: Vec<usize> = (0..count).map(|k| first + k * stride).collect();
+            // Rounding-level excursions (a guess computed to end exactly on a bound) are
+            // clipped without a word.
+            let slack = |b: f64| 1e-9 * (1.0 + b.abs());
             let out: Vec<usize> = idx
                 .iter()
                 .copied()
-                .filter(|&i| raw[i] < lo[i] || raw[i] > hi[i])
+                .filter(|&i| raw[i] < lo[i] - slack(lo[i]) || raw[i] > hi[i] + slack(hi[i]))
                 .collect();
             if let Some(&i) = out.first() {
                 let (what, at) = self.guess_entry(i, tf);

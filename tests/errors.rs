@@ -319,6 +319,7 @@ enum Fault {
     ParameterGuessLength,
     GuessNaN,
     GuessOutsideBounds,
+    GuessBoundPlusRounding,
     FinalTimeGuessOutsideBounds,
     DynamicsNaN,
     PathInfinite,
@@ -404,6 +405,11 @@ impl Problem for TestProblem {
                 x0: vec![0.0, 0.0],
                 xf: vec![20.0, 0.0],
                 u: vec![8.0],
+            },
+            Fault::GuessBoundPlusRounding => Guess::Linear {
+                x0: vec![0.0, 0.0],
+                xf: vec![1.0, 0.0],
+                u: vec![5.0 + 4.0 * f64::EPSILON * 5.0],
             },
             _ => Guess::Linear {
                 x0: vec![0.0, 0.0],
@@ -589,6 +595,8 @@ fn a_guess_outside_the_bounds_is_clipped_with_a_warning() {
                 "the guess of the final time is outside its bounds [1, 3] (5); clipped to the bounds",
             ],
         ),
+        // A guess computed to end on a bound, off by rounding: clipped without a word.
+        (Fault::GuessBoundPlusRounding, vec![]),
     ] {
         let p = TestProblem(fault);
         let tr = Transcription::new(&p, Method::Trapezoidal, 4);
