@@ -816,3 +816,159 @@ fn a_failed_write_leaves_the_previous_file_and_no_temporary() {
     assert_eq!(std::fs::read(good.join("solution.json")).unwrap(), before);
     assert_eq!(Solution::read(&good.0).unwrap(), sol);
 }
+
+/// `x' = u` from 0 to 1 with ∫ u² dt, plus a term that is 0 everywhere but whose derivative
+/// is NaN where x > 0.7 (0 · √0 with an infinite slope): the guess (x = 0) is fine, the
+/// first step is not.
+struct NanDerivativeAhead;
+
+impl Problem for NanDerivativeAhead {
+    fn name(&self) -> &str {
+        "nan_derivative_ahead"
+    }
+    fn states(&self) -> Vec<Var> {
+        vec![Var::new("x", "m")]
+    }
+    fn controls(&self) -> Vec<Var> {
+        vec![Var::new("u", "m/s")]
+    }
+    fn boundary_constraints(&self) -> Vec<Var> {
+        vec![
+            Var::new("x(0)", "m").equal(0.0),
+            Var::new("x(tf)", "m").equal(1.0),
+        ]
+    }
+    fn horizon(&self) -> Horizon {
+        Horizon::Fixed { t0: 0.0, tf: 1.0 }
+    }
+    fn guess(&self) -> Guess {
+        Guess::Constant {
+            x: vec![0.0],
+            u: vec![0.0],
+        }
+    }
+    fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
+        dx[0] = u[0];
+    }
+    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
+        b[0] = e.x0[0];
+        b[1] = e.xf[0];
+    }
+    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
+        let l = u[0] * u[0];
+        if x[0].re() > 0.7 {
+            // x − x.re() is 0 with x's derivative: √ of it has an infinite slope.
+            return l + (x[0] - x[0].re()).sqrt() * 0.0;
+        }
+        l
+    }
+}
+
+#[test]
+fn a_nan_derivative_during_the_solve_is_named_and_the_last_iterate_kept() {
+    let tmp = TempDir::new("nan-derivative");
+    let r = run::solve(&NanDerivativeAhead, &quiet_options()).unwrap();
+    let s = &r.solution;
+    assert_eq!(s.status, SqpStatus::NumericalFailure, "{}", s.summary());
+    assert!(
+        s.message.starts_with(
+            "the derivative of the running cost with respect to state 'x' is NaN at t = "
+        ) && s.message.contains(" with x = "),
+        "{}",
+        s.message
+    );
+    // The last good iterate, with finite residuals, is written and reads back.
+    assert!(
+        s.objective.is_finite() && s.kkt.max().is_finite(),
+        "{}",
+        s.summary()
+    );
+    s.write(&tmp.0).unwrap();
+    assert_eq!(&Solution::read(&tmp.0).unwrap(), s);
+}
+
+/// A two-variable NLP (min x² + y² subject to x + y = 1) whose derivatives are broken in one
+/// way: what the SQP does with an `Nlp` that does not check its own values.
+struct Broken(&'static str);
+
+impl Nlp for Broken {
+    fn n(&self) -> usize {
+        2
+    }
+    fn m(&self) -> usize {
+        1
+    }
+    fn variable_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![-10.0; 2], vec![10.0; 2])
+    }
+    fn constraint_bounds(&self) -> (Vec<f64>, Vec<f64>) {
+        (vec![1.0], vec![1.0])
+    }
+    fn initial_point(&self) -> Vec<f64> {
+        vec![3.0, -1.0]
+    }
+    fn structure(&self) -> &predyn::nlp::Structure {
+        static S: std::sync::OnceLock<predyn::nlp::Structure> = std::sync::OnceLock::new();
+        S.get_or_init(|| predyn::nlp::Structure {
+            jac: vec![(0, 0), (0, 1)],
+            elements: vec![vec![0, 1]],
+        })
+    }
+    fn eval(&self, x: &[f64], c: &mut [f64]) -> Result<f64, predyn::nlp::EvalError> {
+        c[0] = x[0] + x[1];
+        Ok(x[0] * x[0] + x[1] * x[1])
+    }
+    fn eval_derivatives(
+        &self,
+        x: &[f64],
+        sigma: f64,
+        _lambda: &[f64],
+        d: &mut predyn::nlp::Derivatives,
+    ) -> Result<(), predyn::nlp::EvalError> {
+        d.c = vec![x[0] + x[1]];
+        d.f = x[0] * x[0] + x[1] * x[1];
+        d.grad = vec![2.0 * x[0], 2.0 * x[1]];
+        d.jac = vec![1.0, 1.0];
+        d.hess = vec![vec![2.0 * sigma, 0.0, 0.0, 2.0 * sigma]];
+        match self.0 {
+            "NaN Hessian" => d.hess[0][1] = f64::NAN,
+            "infinite Hessian" => d.hess[0][0] = f64::INFINITY,
+            "NaN gradient" => d.grad[1] = f64::NAN,
+            "NaN Jacobian" => d.jac[0] = f64::NAN,
+            "huge Jacobian" => d.jac = vec![1e300, -1e300],
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// The QP-failure path of the SQP: a subproblem Clarabel cannot solve ends the solve as a
+/// `NumericalFailure` with a hint, not a panic (and a badly scaled but finite Jacobian is
+/// handled by the scaling).
+#[test]
+fn broken_derivatives_end_the_solve_without_a_panic() {
+    let qp_failed = "the QP subproblem could not be solved even with regularisation: check the problem's scaling (Var::scale) and that the dynamics are smooth at the iterate";
+    let cases = [
+        ("none", SqpStatus::Converged, ""),
+        ("huge Jacobian", SqpStatus::Converged, ""),
+        ("NaN Hessian", SqpStatus::NumericalFailure, qp_failed),
+        ("infinite Hessian", SqpStatus::NumericalFailure, qp_failed),
+        ("NaN gradient", SqpStatus::NumericalFailure, qp_failed),
+        ("NaN Jacobian", SqpStatus::NumericalFailure, qp_failed),
+    ];
+    let set = SqpSettings {
+        verbose: false,
+        max_iter: 50,
+        ..Default::default()
+    };
+    let mut failures = Vec::new();
+    for (kind, status, message) in cases {
+        match std::panic::catch_unwind(|| sqp::solve(&Broken(kind), &set, &mut Recorder::default()))
+        {
+            Ok(r) if r.status == status && r.message == message => {}
+            Ok(r) => failures.push(format!("{kind}: {:?} — {}", r.status, r.message)),
+            Err(_) => failures.push(format!("{kind}: panicked")),
+        }
+    }
+    report(failures);
+}
