@@ -132,8 +132,31 @@ pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunErr
         problem: problem.name().to_string(),
         message: e.0,
     };
-    let tr = Transcription::try_new(problem, opts.method, opts.intervals).map_err(definition)?;
-    let warnings = tr.check_guess().map_err(definition)?;
+    // A problem function that panics (typically by writing more outputs than it declares)
+    // does so at the first evaluations, here: it becomes an error that says which sizes
+    // were declared.
+    let checked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let tr = Transcription::try_new(problem, opts.method, opts.intervals)?;
+        let warnings = tr.check_guess()?;
+        Ok((tr, warnings))
+    }));
+    let (tr, warnings) = match checked {
+        Ok(r) => r.map_err(definition)?,
+        Err(payload) => {
+            let what = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "(no message)".into());
+            let count = |n: usize, one: &str| format!("{n} {one}{}", if n == 1 { "" } else { "s" });
+            return Err(definition(crate::problem::DefinitionError(format!(
+                "a problem function panicked: {what}; dynamics, path and boundary must write only their declared outputs ({}, {}, {})",
+                count(problem.states().len(), "state"),
+                count(problem.path_constraints().len(), "path constraint"),
+                count(problem.boundary_constraints().len(), "boundary constraint"),
+            ))));
+        }
+    };
     let mut log = PrintLog {
         quiet: !opts.settings.verbose,
     };

@@ -973,7 +973,8 @@ fn map_points<T: Send>(
             .collect();
         handles
             .into_iter()
-            .map(|h| h.join().expect("evaluation thread panicked"))
+            // A panic in a problem function is passed on as it was raised.
+            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
             .collect()
     });
     let mut all = Vec::with_capacity(n);

@@ -327,6 +327,7 @@ enum Fault {
     BoundaryNaN,
     TerminalCostInfinite,
     DerivativeInfinite,
+    WritesTooManyOutputs,
 }
 
 /// A double integrator `x' = v, v' = u` moved from x = 0 to x = 1 at rest in 2 s with
@@ -429,6 +430,11 @@ impl Problem for TestProblem {
         dx[1] = u[0];
         if self.0 == Fault::DynamicsNaN && t.re() > 1.2 {
             dx[1] = (x[0] - 2.0).sqrt();
+        }
+        if self.0 == Fault::WritesTooManyOutputs {
+            // A third state's derivative, for a problem that declares two.
+            let k = dx.len();
+            dx[k] = u[0];
         }
         if self.0 == Fault::DerivativeInfinite {
             // Finite at x = 0, but its derivative is not.
@@ -543,6 +549,10 @@ fn bad_problem_definitions() {
         (
             DerivativeInfinite,
             format!("at the initial guess, the derivative of the dynamics of state 'v' with respect to state 'x' is NaN at t = 0.000000 (collocation point 0) {guess_at}"),
+        ),
+        (
+            WritesTooManyOutputs,
+            "a problem function panicked: index out of bounds: the len is 2 but the index is 2; dynamics, path and boundary must write only their declared outputs (2 states, 1 path constraint, 4 boundary constraints)".into(),
         ),
     ];
     let mut failures = Vec::new();
