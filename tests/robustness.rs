@@ -184,6 +184,15 @@ fn perturbations_are_deterministic_and_move_the_guess() {
     assert_eq!(xa, xb, "same seed, same guess");
     assert_ne!(xa, xc, "another seed, another guess");
     assert_ne!(xa, base);
+    // The helper serves lifting too: its perturbed guesses are well defined problems.
+    let lift = Lifting::new(Default::default());
+    for seed in 1..=10 {
+        let q = Perturbed::new(&lift, seed, AMPLITUDE);
+        let tr = Transcription::new(&q, Method::HermiteSimpson, 50);
+        if let Err(e) = tr.check_guess() {
+            panic!("lifting, seed {seed}: {e}");
+        }
+    }
 }
 
 /// The specification's requirement: lifting converges from at least 9 of 10 perturbed
