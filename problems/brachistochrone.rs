@@ -53,6 +53,7 @@ pub const ENTRY: super::Entry = super::Entry {
     },
 };
 
+// ANCHOR: problem
 /// The brachistochrone problem (every number is in the statement above).
 pub struct Brachistochrone;
 
@@ -60,6 +61,7 @@ impl Problem for Brachistochrone {
     fn name(&self) -> &str {
         "brachistochrone"
     }
+    // ANCHOR: states
     fn states(&self) -> Vec<Var> {
         vec![
             Var::new("x", "m").scale(10.0),
@@ -67,9 +69,11 @@ impl Problem for Brachistochrone {
             Var::new("v", "m/s").scale(10.0),
         ]
     }
+    // ANCHOR_END: states
     fn controls(&self) -> Vec<Var> {
         vec![Var::new("theta", "rad")]
     }
+    // ANCHOR: horizon
     fn horizon(&self) -> Horizon {
         Horizon::FreeFinal {
             t0: 0.0,
@@ -78,6 +82,7 @@ impl Problem for Brachistochrone {
             guess: chord_time(),
         }
     }
+    // ANCHOR_END: horizon
     fn boundary_constraints(&self) -> Vec<Var> {
         vec![
             Var::new("x(0)", "m").equal(0.0),
@@ -100,9 +105,12 @@ impl Problem for Brachistochrone {
         b[3] = e.xf[0];
         b[4] = e.xf[1];
     }
+    // ANCHOR: terminal_cost
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
         e.tf
     }
+    // ANCHOR_END: terminal_cost
+    // ANCHOR: guess
     fn guess(&self) -> Guess {
         Guess::Linear {
             x0: vec![0.0, 10.0, 0.0],
@@ -110,6 +118,7 @@ impl Problem for Brachistochrone {
             u: vec![2.0_f64.atan()],
         }
     }
+    // ANCHOR_END: guess
 }
 
 /// Time to slide from rest down the straight chord from (0, 10) to (10, 5), s.
@@ -118,3 +127,4 @@ pub fn chord_time() -> f64 {
     let accel = G * 5.0 / len;
     (2.0 * len / accel).sqrt()
 }
+// ANCHOR_END: problem

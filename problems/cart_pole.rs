@@ -104,6 +104,7 @@ impl Problem for CartPole {
             Var::new("omega(T)", "rad/s").equal(0.0),
         ]
     }
+    // ANCHOR: dynamics
     fn dynamics<Dn: Scalar>(&self, _t: Dn, x: &[Dn], u: &[Dn], _p: &[Dn], dx: &mut [Dn]) {
         let (q, w, f) = (x[1], x[3], u[0]);
         let (s, c) = (q.sin(), q.cos());
@@ -114,6 +115,7 @@ impl Problem for CartPole {
         dx[3] =
             -(c * s * w * w * (L * M2) + f * c + s * ((M1 + M2) * G)) / (sin2 * (L * M2) + L * M1);
     }
+    // ANCHOR_END: dynamics
     fn boundary<Dn: Scalar>(&self, e: &Endpoints<Dn>, b: &mut [Dn]) {
         b[..4].copy_from_slice(e.x0);
         b[4..].copy_from_slice(e.xf);

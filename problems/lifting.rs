@@ -315,12 +315,14 @@ pub fn collision_points() -> Vec<(usize, f64)> {
     pts
 }
 
+// ANCHOR: smooth_max
 /// Smooth maximum by log-sum-exp, shifted by the largest value for stability.
 pub fn smooth_max<D: Scalar>(a: &[D], k: f64) -> D {
     let m = a.iter().map(|v| v.re()).fold(f64::NEG_INFINITY, f64::max);
     let s: D = a.iter().map(|&v| ((v - m) * k).exp()).sum();
     s.ln() * (1.0 / k) + m
 }
+// ANCHOR_END: smooth_max
 
 /// The default, direct-collocation lifting problem.
 pub struct Lifting {
@@ -339,6 +341,7 @@ impl Lifting {
         }
     }
 
+    // ANCHOR: clearance
     /// The collision margin of body point `(frame, offset)` against the box held at the wrist:
     /// positive outside the box.
     pub fn clearance<D: Scalar>(&self, q: &[D], wrist: [D; 2], frame: usize, offset: f64) -> D {
@@ -348,6 +351,7 @@ impl Lifting {
         let k = COLLISION_SHARPNESS;
         smooth_max(&[x_e - p[0], p[1] - top, bot - p[1]], k) - 3f64.ln() / k
     }
+    // ANCHOR_END: clearance
 }
 
 impl Lifting {

@@ -4,6 +4,7 @@
 use crate::Method;
 use crate::run::{RunError, SolveOptions};
 
+// ANCHOR: modules
 pub mod block_move;
 pub mod brachistochrone;
 pub mod bryson_denham;
@@ -14,7 +15,9 @@ pub mod lifting;
 pub mod min_time;
 pub mod sliding_mass;
 pub mod van_der_pol;
+// ANCHOR_END: modules
 
+// ANCHOR: entry
 /// A problem the command line can solve.
 pub struct Entry {
     pub name: &'static str,
@@ -23,7 +26,9 @@ pub struct Entry {
     pub intervals: usize,
     pub run: fn(&SolveOptions) -> Result<crate::run::Run, RunError>,
 }
+// ANCHOR_END: entry
 
+// ANCHOR: registry
 pub const REGISTRY: &[Entry] = &[
     block_move::ENTRY,
     brachistochrone::ENTRY,
@@ -36,6 +41,7 @@ pub const REGISTRY: &[Entry] = &[
     van_der_pol::ENTRY,
     lifting::ENTRY,
 ];
+// ANCHOR_END: registry
 
 /// Looks a problem up by name.
 pub fn find(name: &str) -> Result<&'static Entry, RunError> {

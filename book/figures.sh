@@ -1,0 +1,55 @@
+#!/usr/bin/env bash
+# Regenerates the parts of the book that are program output, from the current code:
+#   book/src/figures/NAME/*.svg   the figures `predyn solve NAME` writes
+#   book/src/cli/*.txt            what `predyn --help`, `predyn list`, … print
+#   book/src/generated/*.txt      captured runs (iteration logs and summaries) shown as examples
+# tests/book.rs fails when the committed block_move and brachistochrone figures or the help
+# texts differ from what the program produces now; run this script and commit the result.
+# (The captured logs contain wall times, so no test compares them.)
+#
+#   book/figures.sh             block_move, brachistochrone and the help texts (seconds)
+#   book/figures.sh --lifting   also the lifting figures and log (a solve of 1.5 to 4 minutes)
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+repo=$PWD
+
+cargo build --release --quiet
+predyn=$repo/target/release/predyn
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+problems=(block_move brachistochrone)
+if [[ "${1:-}" == "--lifting" ]]; then
+    problems+=(lifting)
+fi
+mkdir -p book/src/generated
+for p in "${problems[@]}"; do
+    # Solved from an empty directory so that the output says `out/NAME/`, as it does for a
+    # user. Exit code 2 (solved, not converged) still writes every figure; 1 is an error.
+    status=0
+    (cd "$tmp" && "$predyn" solve "$p" > "$p.stdout" 2> "$p.stderr") || status=$?
+    if [[ $status -ne 0 && $status -ne 2 ]]; then
+        cat "$tmp/$p.stderr" "$tmp/$p.stdout" >&2
+        exit 1
+    fi
+    mkdir -p "book/src/figures/$p"
+    rm -f "book/src/figures/$p"/*.svg
+    cp "$tmp/out/$p"/*.svg "book/src/figures/$p/"
+    cat "$tmp/$p.stderr" "$tmp/$p.stdout" > "book/src/generated/$p-solve.txt"
+    echo "book/src/figures/$p: $(cd "$tmp/out/$p" && echo *.svg) (exit code $status)"
+done
+if [[ "${1:-}" == "--lifting" ]]; then
+    # The lifting log is 200 lines: the book shows its beginning and its end.
+    head -n 8 "$tmp/lifting.stderr" > book/src/generated/lifting-log-head.txt
+    tail -n 6 "$tmp/lifting.stderr" > book/src/generated/lifting-log-tail.txt
+    cp "$tmp/lifting.stdout" book/src/generated/lifting-summary.txt
+    rm book/src/generated/lifting-solve.txt
+fi
+
+mkdir -p book/src/cli
+"$predyn" --help > book/src/cli/help.txt
+"$predyn" list > book/src/cli/list.txt
+"$predyn" solve --help > book/src/cli/solve-help.txt
+"$predyn" show --help > book/src/cli/show-help.txt
+"$predyn" table --help > book/src/cli/table-help.txt
+echo "book/src/cli: help texts"
