@@ -44,7 +44,31 @@ if [[ "${1:-}" == "--lifting" ]]; then
     tail -n 6 "$tmp/lifting.stderr" > book/src/generated/lifting-log-tail.txt
     cp "$tmp/lifting.stdout" book/src/generated/lifting-summary.txt
     rm book/src/generated/lifting-solve.txt
+    # An impossible task, on a coarse mesh: what the diagnostics of a failed solve look like.
+    cp book/examples/unreachable.toml "$tmp/"
+    {
+        echo "\$ predyn solve lifting --params unreachable.toml --intervals 10 --max-iter 100 --quiet"
+        (cd "$tmp" && "$predyn" solve lifting --params unreachable.toml --intervals 10 \
+            --max-iter 100 --quiet 2>&1) || true
+    } > book/src/generated/unreachable.txt
 fi
+
+# Errors that the lifting chapter shows (the problem is refused before any solve).
+(
+    cd "$tmp"
+    printf 'box_mass = -2.0\n' > bad-mass.toml
+    printf 'box_weight = 15.0\n' > bad-field.toml
+    for f in bad-mass.toml bad-field.toml; do
+        echo "\$ cat $f"
+        cat "$f"
+        echo "\$ predyn solve lifting --params $f"
+        "$predyn" solve lifting --params "$f" 2>&1 || true
+    done
+) > book/src/generated/params-errors.txt
+{
+    echo "\$ predyn solve lifting --variant paper"
+    "$predyn" solve lifting --variant paper 2>&1 || true
+} > book/src/generated/variant-paper.txt
 
 mkdir -p book/src/cli
 "$predyn" --help > book/src/cli/help.txt

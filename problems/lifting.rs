@@ -194,6 +194,7 @@ impl Validate for LiftingParams {
     }
 }
 
+// ANCHOR: segments
 /// Anthropometric data of one segment (spec §1, paper Table 3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
@@ -253,6 +254,7 @@ pub const SEGMENTS: [Segment; 6] = [
         inertia: 0.009,
     },
 ];
+// ANCHOR_END: segments
 
 /// Sharpness of the smooth max in the collision constraint, 1/m (spec §4).
 pub const COLLISION_SHARPNESS: f64 = 100.0;
@@ -265,6 +267,7 @@ pub const GUESS_POSTURE_DEG: [f64; 5] = [75.0, 70.0, 80.0, -140.0, 60.0];
 pub const WRIST: usize = 6;
 const JOINTS: [&str; 5] = ["ankle", "knee", "hip", "shoulder", "elbow"];
 
+// ANCHOR: body_model
 /// The DH table of paper Table 1 with the segments, head and box.
 pub fn body_model(p: &LiftingParams) -> PlanarChain {
     let l: Vec<f64> = SEGMENTS.iter().map(|s| s.length).collect();
@@ -296,7 +299,9 @@ pub fn body_model(p: &LiftingParams) -> PlanarChain {
     });
     PlanarChain::new(rows, bodies, p.gravity).expect("the lifting table is a valid planar chain")
 }
+// ANCHOR_END: body_model
 
+// ANCHOR: collision_points
 /// A collision sample point: `(frame, offset along the frame's axis)`.
 pub fn collision_points() -> Vec<(usize, f64)> {
     let l3 = SEGMENTS[2].length;
@@ -314,6 +319,7 @@ pub fn collision_points() -> Vec<(usize, f64)> {
     }
     pts
 }
+// ANCHOR_END: collision_points
 
 // ANCHOR: smooth_max
 /// Smooth maximum by log-sum-exp, shifted by the largest value for stability.

@@ -275,6 +275,67 @@ fn command_line_help_is_the_programs_output() {
     }
 }
 
+/// `$ predyn ARGS` followed by what it prints (standard output and error), run in `dir`.
+fn transcript(dir: &Path, args: &[&str]) -> String {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_predyn"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    format!(
+        "$ predyn {}\n{}{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    )
+}
+
+/// The error messages the lifting chapter shows (book/figures.sh writes them the same way).
+#[test]
+fn lifting_errors_are_the_programs_output() {
+    let dir = std::env::temp_dir().join(format!("predyn-book-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let mut params = String::new();
+    for (file, text) in [
+        ("bad-mass.toml", "box_mass = -2.0\n"),
+        ("bad-field.toml", "box_weight = 15.0\n"),
+    ] {
+        std::fs::write(dir.join(file), text).unwrap();
+        params.push_str(&format!("$ cat {file}\n{text}"));
+        params.push_str(&transcript(&dir, &["solve", "lifting", "--params", file]));
+    }
+    let variant = transcript(&dir, &["solve", "lifting", "--variant", "paper"]);
+    std::fs::remove_dir_all(&dir).unwrap();
+    for (file, now) in [
+        ("params-errors.txt", params),
+        ("variant-paper.txt", variant),
+    ] {
+        let path = book_src().join("generated").join(file);
+        let committed = std::fs::read_to_string(&path).unwrap_or_default();
+        assert!(
+            committed == now,
+            "{} is not what predyn prints now: run book/figures.sh\n{now}",
+            path.display()
+        );
+    }
+}
+
+/// The book's example parameter files are valid.
+#[test]
+fn example_parameter_file_is_valid() {
+    let path = root().join("book").join("examples").join("heavy-box.toml");
+    let p: predyn::problems::lifting::LiftingParams =
+        predyn::run::read_params(Some(&path)).expect("a valid parameter file");
+    assert_eq!((p.duration, p.box_mass), (1.5, 15.0));
+    let path = root()
+        .join("book")
+        .join("examples")
+        .join("unreachable.toml");
+    let p: predyn::problems::lifting::LiftingParams =
+        predyn::run::read_params(Some(&path)).expect("a valid parameter file");
+    assert_eq!(p.wrist_end, [3.0, 1.37]);
+}
+
 // ANCHOR: snapshot_test
 /// The registered problem this test solves.
 const PROBLEM: &str = "block_move";
