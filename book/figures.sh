@@ -40,8 +40,12 @@ for p in "${problems[@]}"; do
 done
 if [[ "${1:-}" == "--lifting" ]]; then
     # The lifting log is 200 lines: the book shows its beginning and its end.
-    head -n 8 "$tmp/lifting.stderr" > book/src/generated/lifting-log-head.txt
-    tail -n 6 "$tmp/lifting.stderr" > book/src/generated/lifting-log-tail.txt
+    lines=$(wc -l < "$tmp/lifting.stderr")
+    {
+        head -n 8 "$tmp/lifting.stderr"
+        echo "[… $((lines - 14)) lines left out …]"
+        tail -n 6 "$tmp/lifting.stderr"
+    } > book/src/generated/lifting-log.txt
     cp "$tmp/lifting.stdout" book/src/generated/lifting-summary.txt
     rm book/src/generated/lifting-solve.txt
     # An impossible task, on a coarse mesh: what the diagnostics of a failed solve look like.

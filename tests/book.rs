@@ -266,8 +266,16 @@ fn command_line_help_is_the_programs_output() {
         assert!(out.status.success());
         let path = book_src().join("cli").join(file);
         let committed = std::fs::read_to_string(&path).unwrap_or_default();
+        let now = String::from_utf8_lossy(&out.stdout);
+        // A problem registered after the book was written (such as the reader's own, in
+        // chapter 2) adds a line to `predyn list`: the book's lines must still be there.
+        let same = if file == "list.txt" {
+            !committed.is_empty() && committed.lines().all(|l| now.lines().any(|n| n == l))
+        } else {
+            committed == now
+        };
         assert!(
-            committed.as_bytes() == out.stdout,
+            same,
             "{} is not what `predyn {}` prints now: run book/figures.sh",
             path.display(),
             args.join(" ")
