@@ -199,6 +199,7 @@ impl Validate for LiftingParams {
     }
 }
 
+// ANCHOR: segments
 /// Anthropometric data of one segment (spec §1, paper Table 3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Segment {
@@ -258,6 +259,7 @@ pub const SEGMENTS: [Segment; 6] = [
         inertia: 0.009,
     },
 ];
+// ANCHOR_END: segments
 
 /// Sharpness of the smooth max in the collision constraint, 1/m (spec §4).
 pub const COLLISION_SHARPNESS: f64 = 100.0;
@@ -272,6 +274,7 @@ pub const WRIST: usize = 6;
 const ELEVATING: usize = 5;
 const JOINTS: [&str; 5] = ["ankle", "knee", "hip", "shoulder", "elbow"];
 
+// ANCHOR: body_model
 /// The DH table of paper Table 1 with the segments, head and box.
 pub fn body_model(p: &LiftingParams) -> PlanarChain {
     let l: Vec<f64> = SEGMENTS.iter().map(|s| s.length).collect();
@@ -303,7 +306,9 @@ pub fn body_model(p: &LiftingParams) -> PlanarChain {
     });
     PlanarChain::new(rows, bodies, p.gravity).expect("the lifting table is a valid planar chain")
 }
+// ANCHOR_END: body_model
 
+// ANCHOR: collision_points
 /// A collision sample point: `(frame, offset along the frame's axis)`.
 pub fn collision_points() -> Vec<(usize, f64)> {
     let l3 = SEGMENTS[2].length;
@@ -321,13 +326,16 @@ pub fn collision_points() -> Vec<(usize, f64)> {
     }
     pts
 }
+// ANCHOR_END: collision_points
 
+// ANCHOR: smooth_max
 /// Smooth maximum by log-sum-exp, shifted by the largest value for stability.
 pub fn smooth_max<D: Scalar>(a: &[D], k: f64) -> D {
     let m = a.iter().map(|v| v.re()).fold(f64::NEG_INFINITY, f64::max);
     let s: D = a.iter().map(|&v| ((v - m) * k).exp()).sum();
     s.ln() * (1.0 / k) + m
 }
+// ANCHOR_END: smooth_max
 
 /// The default, direct-collocation lifting problem.
 pub struct Lifting {
@@ -346,6 +354,7 @@ impl Lifting {
         }
     }
 
+    // ANCHOR: clearance
     /// The collision margin of body point `(frame, offset)` against the box held at the wrist:
     /// positive outside the box.
     pub fn clearance<D: Scalar>(&self, q: &[D], wrist: [D; 2], frame: usize, offset: f64) -> D {
@@ -355,6 +364,7 @@ impl Lifting {
         let k = COLLISION_SHARPNESS;
         smooth_max(&[x_e - p[0], p[1] - top, bot - p[1]], k) - 3f64.ln() / k
     }
+    // ANCHOR_END: clearance
 }
 
 impl Lifting {

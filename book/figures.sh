@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# Regenerates the parts of the book that are program output, from the current code:
+#   book/src/figures/NAME/*.svg   the figures `predyn solve NAME` writes
+#   book/src/cli/*.txt            what `predyn --help`, `predyn list`, … print
+#   book/src/generated/*.txt      captured runs (iteration logs and summaries) shown as examples
+# tests/book.rs fails when the committed block_move and brachistochrone figures or the help
+# texts differ from what the program produces now; run this script and commit the result.
+# (The captured logs contain wall times, so no test compares them.)
+#
+#   book/figures.sh             block_move, brachistochrone and the help texts (seconds)
+#   book/figures.sh --lifting   also the lifting figures and log (a solve of 1.5 to 4 minutes)
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+repo=$PWD
+
+cargo build --release --quiet
+predyn=$repo/target/release/predyn
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+
+problems=(block_move brachistochrone)
+if [[ "${1:-}" == "--lifting" ]]; then
+    problems+=(lifting)
+fi
+mkdir -p book/src/generated
+for p in "${problems[@]}"; do
+    # Solved from an empty directory so that the output says `out/NAME/`, as it does for a
+    # user. Exit code 2 (solved, not converged) still writes every figure; 1 is an error.
+    status=0
+    (cd "$tmp" && "$predyn" solve "$p" > "$p.stdout" 2> "$p.stderr") || status=$?
+    if [[ $status -ne 0 && $status -ne 2 ]]; then
+        cat "$tmp/$p.stderr" "$tmp/$p.stdout" >&2
+        exit 1
+    fi
+    mkdir -p "book/src/figures/$p"
+    rm -f "book/src/figures/$p"/*.svg
+    cp "$tmp/out/$p"/*.svg "book/src/figures/$p/"
+    cat "$tmp/$p.stderr" "$tmp/$p.stdout" > "book/src/generated/$p-solve.txt"
+    echo "book/src/figures/$p: $(cd "$tmp/out/$p" && echo *.svg) (exit code $status)"
+done
+if [[ "${1:-}" == "--lifting" ]]; then
+    # The lifting log is 200 lines: the book shows its beginning and its end.
+    lines=$(wc -l < "$tmp/lifting.stderr")
+    {
+        head -n 8 "$tmp/lifting.stderr"
+        echo "[… $((lines - 14)) lines left out …]"
+        tail -n 6 "$tmp/lifting.stderr"
+    } > book/src/generated/lifting-log.txt
+    cp "$tmp/lifting.stdout" book/src/generated/lifting-summary.txt
+    rm book/src/generated/lifting-solve.txt
+    # An impossible task, on a coarse mesh: what the diagnostics of a failed solve look like.
+    cp book/examples/unreachable.toml "$tmp/"
+    {
+        echo "\$ predyn solve lifting --params unreachable.toml --intervals 10 --max-iter 100 --quiet"
+        (cd "$tmp" && "$predyn" solve lifting --params unreachable.toml --intervals 10 \
+            --max-iter 100 --quiet 2>&1) || true
+    } > book/src/generated/unreachable.txt
+fi
+
+# Errors that the lifting chapter shows (the problem is refused before any solve).
+(
+    cd "$tmp"
+    printf 'box_mass = -2.0\n' > bad-mass.toml
+    printf 'box_weight = 15.0\n' > bad-field.toml
+    for f in bad-mass.toml bad-field.toml; do
+        echo "\$ cat $f"
+        cat "$f"
+        echo "\$ predyn solve lifting --params $f"
+        "$predyn" solve lifting --params "$f" 2>&1 || true
+    done
+) > book/src/generated/params-errors.txt
+{
+    echo "\$ predyn solve lifting --variant paper"
+    "$predyn" solve lifting --variant paper 2>&1 || true
+} > book/src/generated/variant-paper.txt
+
+mkdir -p book/src/cli
+"$predyn" --help > book/src/cli/help.txt
+"$predyn" list > book/src/cli/list.txt
+"$predyn" solve --help > book/src/cli/solve-help.txt
+"$predyn" show --help > book/src/cli/show-help.txt
+"$predyn" table --help > book/src/cli/table-help.txt
+echo "book/src/cli: help texts"
