@@ -432,7 +432,7 @@ fn rosenbrock() -> Dense {
 }
 
 #[test]
-fn iteration_limit_returns_the_last_iterate() {
+fn iteration_limit_returns_the_best_iterate() {
     let nlp = rosenbrock();
     let short = sqp::solve(
         &nlp,
@@ -448,12 +448,21 @@ fn iteration_limit_returns_the_last_iterate() {
     assert!(!short.message.is_empty());
     assert_ne!(short.x, nlp.x0, "the initial point was returned");
     assert!(close(short.objective, (nlp.f)(&short.x), 1e-14));
-    assert_eq!(short.objective, short.history[3].objective);
+    // Unconstrained, so the best iterate is the one with the smallest KKT residual.
+    let residual = |l: &sqp::IterationLog| l.primal.max(l.dual).max(l.complementarity);
+    let best = (0..4)
+        .min_by(|&a, &b| residual(&short.history[a]).total_cmp(&residual(&short.history[b])))
+        .unwrap();
+    assert_eq!(short.objective, short.history[best].objective);
+    assert_eq!(short.kkt.max(), residual(&short.history[best]));
+    if best != 3 {
+        assert!(short.message.contains("best iterate"), "{}", short.message);
+    }
     // The same run, continued, passes through the same iterate.
     let long = sqp::solve(&nlp, &quiet(), &mut Silent);
     assert_eq!(long.status, SqpStatus::Converged, "{}", show(&long));
     assert!(close(long.x[0], 1.0, 1e-6) && close(long.x[1], 1.0, 1e-6));
-    assert_eq!(long.history[3].objective, short.objective);
+    assert_eq!(long.history[best].objective, short.objective);
     eprintln!("Rosenbrock: converged in {} iterations", long.iterations);
 }
 

@@ -136,6 +136,17 @@ struct Point {
     c: Vec<f64>,
 }
 
+/// The best iterate so far, returned by a solve that fails.
+struct Best {
+    iter: usize,
+    xs: Vec<f64>,
+    c: Vec<f64>,
+    f: f64,
+    lam: Vec<f64>,
+    z: Vec<f64>,
+    kkt: Kkt,
+}
+
 /// Solves `nlp` from its initial point.
 pub fn solve(nlp: &dyn Nlp, settings: &SqpSettings, observer: &mut dyn Observer) -> SqpResult {
     Sqp::new(nlp, settings).run(observer)
@@ -336,6 +347,17 @@ impl<'a> Sqp<'a> {
         }
     }
 
+    /// Whether residuals `a` are better than `b`: less infeasible, or, both (nearly) feasible,
+    /// closer to a KKT point.
+    fn better(&self, a: &Kkt, b: &Kkt) -> bool {
+        let feasible = self.set.acceptable_tol;
+        if a.primal <= feasible && b.primal <= feasible {
+            a.max() < b.max()
+        } else {
+            a.primal < b.primal
+        }
+    }
+
     /// The ℓ1 constraint violation the filter measures.
     fn theta(&self, c: &[f64], cl: &[f64], cu: &[f64]) -> f64 {
         (0..self.m)
@@ -343,22 +365,22 @@ impl<'a> Sqp<'a> {
             .sum::<f64>()
     }
 
-    fn violations(&self, p: &Point) -> Vec<Violation> {
+    /// The constraints violated by more than the tolerance (in scaled terms, so that rounding
+    /// noise is not listed), largest amount first, as the user reads them: in their own units.
+    fn violations(&self, c: &[f64]) -> Vec<Violation> {
         let mut v: Vec<Violation> = (0..self.m)
             .filter_map(|i| {
-                let amount = violation(p.c[i] / self.sc.wc[i], self.cl[i], self.cu[i]);
-                (amount > 0.0 && p.c[i].is_finite()).then(|| Violation {
+                let scaled =
+                    violation(c[i], self.cl[i] * self.sc.wc[i], self.cu[i] * self.sc.wc[i]);
+                let amount = violation(c[i] / self.sc.wc[i], self.cl[i], self.cu[i]);
+                (scaled > self.set.tol && c[i].is_finite()).then(|| Violation {
                     index: i,
                     description: self.nlp.describe_constraint(i),
                     amount,
                 })
             })
             .collect();
-        v.sort_by(|a, b| {
-            let sa = a.amount * self.sc.wc[a.index];
-            let sb = b.amount * self.sc.wc[b.index];
-            sb.total_cmp(&sa)
-        });
+        v.sort_by(|a, b| b.amount.total_cmp(&a.amount));
         v.truncate(10);
         v
     }
@@ -405,6 +427,7 @@ impl<'a> Sqp<'a> {
         let mut last_convexity = convexify::Convexity::Clamped;
         let mut last_qp_iters = 0;
         let mut kkt;
+        let mut best: Option<Best> = None;
         let mut iter = 0;
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
@@ -426,6 +449,17 @@ impl<'a> Sqp<'a> {
                 seconds: self.start.elapsed().as_secs_f64(),
             };
             observer.iteration(&log);
+            if best.as_ref().is_none_or(|b| self.better(&kkt, &b.kkt)) {
+                best = Some(Best {
+                    iter,
+                    xs: p.xs.clone(),
+                    c: p.c.clone(),
+                    f: p.d.f,
+                    lam: lam.clone(),
+                    z: z.clone(),
+                    kkt,
+                });
+            }
             history.push(log);
             if kkt.max() <= self.set.tol {
                 status = SqpStatus::Converged;
@@ -540,7 +574,6 @@ impl<'a> Sqp<'a> {
                 break;
             };
             let mut slack: f64 = s.s.iter().sum();
-            let dmax0 = s.d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             if slack > 1e-3 * viol0 && viol0 > self.set.tol && rho < self.set.rho_max {
                 // The best reduction of the linearised violation any penalty could give,
                 // from the subproblem at the largest penalty.
@@ -556,13 +589,11 @@ impl<'a> Sqp<'a> {
                     break;
                 };
                 let best = viol0 - sf.s.iter().sum::<f64>();
-                let mut steered = false;
                 while viol0 - slack < 0.9 * best && rho < self.set.rho_max {
                     rho = (rho * 10.0).min(self.set.rho_max);
                     if rho >= self.set.rho_max {
                         slack = sf.s.iter().sum();
                         s = sf.clone();
-                        steered = true;
                         break;
                     }
                     match self.solve_qp(&qp_args, rho, &mut delta, &mut qp_total, observer) {
@@ -574,14 +605,11 @@ impl<'a> Sqp<'a> {
                             slack = sf.s.iter().sum();
                             s = sf.clone();
                             rho = self.set.rho_max;
-                            steered = true;
                             break;
                         }
                     }
                 }
-                let _ = steered;
             }
-            let _ = dmax0;
             // Refine the interior-point answer on its active set (not for an unverified
             // Hessian: on a face where it is indefinite the exact KKT point is a saddle). On
             // that face the augmented term is constant, so the plain Hessian and gradient
@@ -729,6 +757,7 @@ impl<'a> Sqp<'a> {
             }
             // The subproblem's multipliers are the best estimate whatever the step length:
             // blending with old ones after a short step would keep a stale Hessian.
+            let (lam_before, z_before) = (lam.clone(), z.clone());
             lam.copy_from_slice(&s.lambda);
             // With the augmented term the subproblem's multipliers are shifted by its
             // gradient, μ(c + J d − target) on the weighed rows and μ d on held bounds; the
@@ -764,6 +793,14 @@ impl<'a> Sqp<'a> {
             }
             match self.eval_point(xn, &lam) {
                 Ok(np) => p = np,
+                // The line search saw finite values there, but not the derivatives: a shorter
+                // step may stay where they are defined.
+                Err(e) if trust > 1e-6 * self.set.trust_box => {
+                    observer.warn(&format!("{e}; shortening the step"));
+                    trust = 0.5 * a * dmax;
+                    lam = lam_before;
+                    z = z_before;
+                }
                 Err(e) => {
                     status = SqpStatus::NumericalFailure;
                     message = format!("{e}");
@@ -774,12 +811,25 @@ impl<'a> Sqp<'a> {
         if status != SqpStatus::Converged && status != SqpStatus::Infeasible {
             kkt = self.kkt(&p, &lam, &z, &bounds);
         }
+        // A solve that failed returns its best iterate, which need not be its last.
+        let mut xs = p.xs;
+        let mut c = p.c;
+        let mut objective = p.d.f;
+        if let (SqpStatus::IterationLimit | SqpStatus::NumericalFailure, Some(b)) = (status, best)
+            && self.better(&b.kkt, &kkt)
+        {
+            message = format!(
+                "{message}; the result is the best iterate, of iteration {}",
+                b.iter
+            );
+            (xs, c, objective, lam, z, kkt) = (b.xs, b.c, b.f, b.lam, b.z, b.kkt);
+        }
         let violations = if kkt.primal > self.set.tol {
-            self.violations(&p)
+            self.violations(&c)
         } else {
             Vec::new()
         };
-        let x = self.unscale_x(&p.xs);
+        let x = self.unscale_x(&xs);
         let lambda = lam
             .iter()
             .zip(&self.sc.wc)
@@ -793,7 +843,7 @@ impl<'a> Sqp<'a> {
         observer.finish(status, &message);
         SqpResult {
             status,
-            objective: p.d.f,
+            objective,
             x,
             lambda,
             z: zu,
