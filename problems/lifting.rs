@@ -371,7 +371,9 @@ impl Lifting {
     /// The posture nearest to `q_ref` (in joint space) that puts the wrist at `target` and the
     /// whole-body centre of mass over the middle of the feet, inside the joint ranges: damped
     /// least squares with a pull towards `q_ref`. Balancing the COM keeps the ankle torque of
-    /// the guess small, so the guess respects the torque limits.
+    /// the two postures small; the inertial torques of the blended motion between them can
+    /// still pass the ankle and hip limits at some points, and those entries of the guess are
+    /// clipped to the limits (with a warning) before the solve.
     pub fn inverse_kinematics(&self, q_ref: &[f64], target: [f64; 2]) -> Vec<f64> {
         use num_dual::{Derivative, DualSVec64, DualVec};
         let (lo, hi): (Vec<f64>, Vec<f64>) = (0..5)

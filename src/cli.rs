@@ -57,7 +57,10 @@ pub enum Command {
         quiet: bool,
     },
     /// Read back and validate a solution directory (or solution.json), print its summary.
-    Show { path: PathBuf },
+    Show {
+        /// A directory written by `predyn solve`, or its solution.json.
+        path: PathBuf,
+    },
     /// Solve every reference problem and print the markdown comparison page
     /// (book/src/reference-problems.md).
     Table,
