@@ -103,7 +103,7 @@ fn warm_start_puts_the_wrist_on_its_targets_within_the_joint_ranges() {
 }
 
 #[test]
-#[ignore = "the SQP does not converge on the lifting problem yet: at HS N = 50 it reaches J ≈ 0.53 after 400 iterations (reference 0.515239) with the active set of the box-clearance and wrist-velocity inequalities changing every iteration and the exact Hessian not convex on the equality null space, so steps fall back to element clamping and converge linearly"]
+#[ignore = "the SQP does not converge on the lifting problem yet: at HS N = 50 it stops at the iteration limit with J ≈ 0.5180 (reference 0.515239), feasible, dual residual 2e-5; most subproblems end AlmostSolved (Clarabel on the convexified Hessian, μ ≈ 1e4–1e5) and their steps barely move along the weakly curved directions of the Hermite–Simpson midpoint accelerations"]
 fn solved_lift_meets_the_spec() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_predyn"))
         .args(["solve", "lifting", "--quiet", "--out"])
@@ -114,4 +114,41 @@ fn solved_lift_meets_the_spec() {
     assert!(out.status.success(), "{text}");
     assert!(!text.contains("[FAIL]"), "{text}");
     assert!(text.contains("objective = 0.5152"), "{text}");
+}
+
+/// The specification's own example of an impossible task (issue: reliability): the box's end
+/// position out of the arm's reach ends as infeasible, within seconds, with the wrist's end
+/// position named first.
+#[test]
+fn an_unreachable_box_position_is_reported_infeasible() {
+    let p = write("unreachable.toml", "wrist_end = [3.0, 1.37]\n");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_predyn"))
+        .args([
+            "solve",
+            "lifting",
+            "--quiet",
+            "--intervals",
+            "10",
+            "--params",
+        ])
+        .arg(&p)
+        .arg("--out")
+        .arg(std::env::temp_dir().join("predyn-lifting-unreachable"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(2), "{text}");
+    assert!(text.contains("lifting: Infeasible after"), "{text}");
+    let first = text
+        .lines()
+        .skip_while(|l| l.trim() != "most violated constraints:")
+        .nth(1)
+        .unwrap_or_default();
+    assert!(
+        first.contains("boundary constraint 'wrist x(T)'"),
+        "{first:?} in {text}"
+    );
+    let amount: f64 = first.split_whitespace().next().unwrap().parse().unwrap();
+    // The straight-arm reach falls short of x = 3 m by at least 0.7 m.
+    assert!(amount > 0.7, "{text}");
 }

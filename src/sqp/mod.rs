@@ -136,6 +136,11 @@ struct Point {
     c: Vec<f64>,
 }
 
+/// Iterations over which a violation that falls by less than [`STALL_REDUCTION`] (relative)
+/// at a high penalty counts as stalled.
+const STALL_WINDOW: usize = 20;
+const STALL_REDUCTION: f64 = 0.05;
+
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
     iter: usize,
@@ -428,6 +433,7 @@ impl<'a> Sqp<'a> {
         let mut last_qp_iters = 0;
         let mut kkt;
         let mut best: Option<Best> = None;
+        let mut thetas: Vec<f64> = Vec::new();
         let mut iter = 0;
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
@@ -463,6 +469,25 @@ impl<'a> Sqp<'a> {
             history.push(log);
             if kkt.max() <= self.set.tol {
                 status = SqpStatus::Converged;
+                break;
+            }
+            // Stalled infeasibility: the penalty has put feasibility far above the objective,
+            // and yet the violation has hardly moved over many iterations. Steps still
+            // shave a little off it (the ℓ1 measure is not smooth at its minimiser), so the
+            // linearised test below never fires; this one ends the solve in seconds instead
+            // of at the iteration limit.
+            let theta = self.theta(&p.c, &bounds.2, &bounds.3);
+            thetas.push(theta);
+            if iter >= STALL_WINDOW
+                && rho >= 1e3 * self.set.rho_init
+                && kkt.primal > 1e3 * self.set.tol
+                && theta > (1.0 - STALL_REDUCTION) * thetas[iter - STALL_WINDOW]
+            {
+                status = SqpStatus::Infeasible;
+                message = format!(
+                    "the constraints' violation fell by less than {:.0} % over the last {STALL_WINDOW} iterations with the penalty at {rho:.0e}: the problem is probably (locally) infeasible; see the most violated constraints",
+                    100.0 * STALL_REDUCTION
+                );
                 break;
             }
             if iter >= self.set.max_iter {
@@ -569,6 +594,14 @@ impl<'a> Sqp<'a> {
                 None => self.solve_qp(&qp_args, rho, &mut delta, &mut qp_total, observer),
             };
             let Some(mut s) = first else {
+                // A smaller box bounds the subproblem and often makes it tractable again.
+                if trust > 1e-6 * self.set.trust_box {
+                    trust *= 0.1;
+                    observer.warn(&format!(
+                        "the QP subproblem failed; shrinking the step box to {trust:.3e}"
+                    ));
+                    continue;
+                }
                 status = SqpStatus::NumericalFailure;
                 message = "the QP subproblem could not be solved even with regularisation: check the problem's scaling (Var::scale) and that the dynamics are smooth at the iterate".into();
                 break;
@@ -577,19 +610,21 @@ impl<'a> Sqp<'a> {
             if slack > 1e-3 * viol0 && viol0 > self.set.tol && rho < self.set.rho_max {
                 // The best reduction of the linearised violation any penalty could give,
                 // from the subproblem at the largest penalty.
-                let Some(sf) = self.solve_qp(
+                // (If that subproblem fails, the step is taken unsteered.)
+                let sf = self.solve_qp(
                     &qp_args,
                     self.set.rho_max,
                     &mut delta,
                     &mut qp_total,
                     observer,
-                ) else {
-                    status = SqpStatus::NumericalFailure;
-                    message = "the QP subproblem could not be solved even with regularisation: check the problem's scaling (Var::scale) and that the dynamics are smooth at the iterate".into();
-                    break;
-                };
-                let best = viol0 - sf.s.iter().sum::<f64>();
-                while viol0 - slack < 0.9 * best && rho < self.set.rho_max {
+                );
+                let best = sf
+                    .as_ref()
+                    .map_or(0.0, |sf| viol0 - sf.s.iter().sum::<f64>());
+                while let Some(sf) = sf
+                    .as_ref()
+                    .filter(|_| viol0 - slack < 0.9 * best && rho < self.set.rho_max)
+                {
                     rho = (rho * 10.0).min(self.set.rho_max);
                     if rho >= self.set.rho_max {
                         slack = sf.s.iter().sum();
