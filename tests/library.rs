@@ -153,7 +153,7 @@ fn min_time() {
 }
 
 #[test]
-#[ignore = "IterationLimit at trap N = 400 (h(tf) = 1.0128367282 after 200 iterations, 1.2e-7 from the independent value) and at HS N = 400: the singular arc; the trap solve converged in 54 iterations when the unverified exact Hessian was also allowed far from feasibility, which in turn broke the lifting solve"]
+#[ignore = "trap N = 400 converges (20 iterations, 4.6e-9 from the independent value), but HS N = 400 stops at the iteration limit on the singular arc (8.1e-7 from the independent value); this test solves both"]
 fn goddard() {
     let s = solve_and_compare("goddard");
     // Full thrust at lift-off, none at the end (coasting to the apex), empty tank.
@@ -166,7 +166,7 @@ fn goddard() {
 }
 
 #[test]
-#[ignore = "IterationLimit from the COPS guess (tf = 1 against ≈ 99): steps are held to a small box for hundreds of iterations; with max_iter = 1000 the SQP reaches the other local optimum 1254.6135 rather than COPS's 1255.0586"]
+#[ignore = "from the COPS guess (tf = 1 against ≈ 99) trap N = 100 heads for the other local optimum 1254.6135 rather than COPS's 1255.0586 and ends NumericalFailure there; the mesh-converged references (trap N = 400, HS N = 200) are reached (book/src/reference-problems.md)"]
 fn glider() {
     let s = solve_and_compare("glider");
     insta::assert_snapshot!(summary(&s, &FRACTIONS, true));
@@ -199,7 +199,6 @@ fn bryson_denham() {
 }
 
 #[test]
-#[ignore = "NumericalFailure since the filter line search: at the bang-bang optimum (J = 0.4000000) the dual residual stalls at 1e-4 and the line search rejects every step; lead to fix in the SQP"]
 fn sliding_mass() {
     let s = solve_and_compare("sliding_mass");
     // Bang-bang: +50 N to 0.2 s, then −50 N.

@@ -136,10 +136,13 @@ struct Point {
     c: Vec<f64>,
 }
 
-/// Iterations over which a violation that falls by less than [`STALL_REDUCTION`] (relative)
-/// at a high penalty counts as stalled.
+/// Iterations over which a violation that never falls by [`STALL_REDUCTION`] (relative) below
+/// its value at the start of the window, at a high penalty, counts as stalled.
 const STALL_WINDOW: usize = 20;
 const STALL_REDUCTION: f64 = 0.05;
+/// Only a large violation (scaled) can count as stalled: a slowly converging feasible solve
+/// (the hang glider from its far-off final time) crawls through small ones.
+const STALL_VIOLATION: f64 = 1e-2;
 
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
@@ -480,8 +483,10 @@ impl<'a> Sqp<'a> {
             thetas.push(theta);
             if iter >= STALL_WINDOW
                 && rho >= 1e3 * self.set.rho_init
-                && kkt.primal > 1e3 * self.set.tol
-                && theta > (1.0 - STALL_REDUCTION) * thetas[iter - STALL_WINDOW]
+                && kkt.primal > STALL_VIOLATION
+                && thetas[iter + 1 - STALL_WINDOW..]
+                    .iter()
+                    .all(|&t| t > (1.0 - STALL_REDUCTION) * thetas[iter - STALL_WINDOW])
             {
                 status = SqpStatus::Infeasible;
                 message = format!(
