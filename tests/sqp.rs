@@ -575,15 +575,14 @@ impl Problem for Lq {
 /// The reported bound multipliers of variables without bounds must be zero, and at a
 /// `Converged` point the Lagrangian gradient without them must be small.
 ///
-/// Fails today: the QP's multipliers of the *step box* rows (`|d| ≤ trust`) are returned as
-/// bound multipliers (`z ≠ 0` for variables without bounds), and the dual residual
-/// ∇f + Jᵀλ + z then contains them, so it is ~0 by construction and hides the real
-/// stationarity error. When the SQP stopped after one QP solved to 1e-7 (as it did on this
-/// problem with `rho_init = 10`), it reported `Converged` with a dual residual of 2e-14
-/// while |∇f + Jᵀλ| was 8e-9 against a gradient of 2e-2, which left the states ~1e-8 from
-/// the discrete optimum: ten times the discretisation error of Hermite–Simpson at N = 80.
+/// The defect this guards against: the QP's multipliers of the *step box* rows
+/// (`|d| ≤ trust`) returned as bound multipliers (`z ≠ 0` for variables without bounds) put
+/// them into the dual residual ∇f + Jᵀλ + z, which is then ~0 by construction and hides the
+/// real stationarity error. An earlier SQP stopped after one QP solved to 1e-7 on this
+/// problem and reported `Converged` with a dual residual of 2e-14 while |∇f + Jᵀλ| was 8e-9
+/// against a gradient of 2e-2, leaving the states ~1e-8 from the discrete optimum: ten times
+/// the discretisation error of Hermite–Simpson at N = 80.
 #[test]
-#[ignore = "known SQP defect: step-box multipliers are reported as bound multipliers and mask the stationarity residual"]
 fn box_multipliers_do_not_hide_stationarity() {
     let tr = Transcription::new(&Lq, Method::HermiteSimpson, 80);
     let r = sqp::solve(
