@@ -51,9 +51,11 @@
 //! limit, with complementarity or dual residual stuck). That is the *other* local optimum,
 //! the one the brief documents from the tf = 100 start (1254.6135407), not COPS's
 //! 1255.0586: from the same guess, the SQP's path and IPOPT's (~700 iterations) end in
-//! different basins. Open: the test is ignored until the default solve converges. Proposed
-//! changes: a tf scale from the problem rather than from the guess, and the exact-Hessian
-//! subproblem; the solver's end-game also needs work.
+//! different basins. Since the SQP polishes its subproblems on their active set, the
+//! mesh-converged references are reached (trapezoidal N = 400 and Hermite–Simpson N = 200,
+//! to 3e-13), but the default trapezoidal N = 100 still heads for 1254.6135 and ends
+//! NumericalFailure there, so the test stays ignored. Proposed: a tf scale from the problem
+//! rather than from the guess.
 
 use crate::run::{self, RunError, SolveOptions};
 use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};

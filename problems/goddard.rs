@@ -44,9 +44,12 @@
 //! the fallback) converged in 21–94 iterations to 1.0128366123–1.0128366127, within 5e-9 of
 //! the independent value, with the solver before the filter line search. With the filter
 //! version it reaches 1.0128366637 (5e-8) in ~100 iterations, but the step box then
-//! collapses to 1e-11 and the complementarity stalls at 1.5e-3 (NumericalFailure). The
-//! exact-Hessian change was proposed to the lead and is not in the solver yet, so the
-//! library test is ignored until it is.
+//! collapses to 1e-11 and the complementarity stalls at 1.5e-3 (NumericalFailure). What
+//! fixed the trapezoidal solve: multipliers taken back from the augmented subproblem and
+//! polishing Clarabel's answers on their active set; it now converges in 20 iterations to
+//! 1.0128366124, 4.6e-9 from the independent value. Hermite–Simpson N = 400 still stops at
+//! the iteration limit (8.1e-7 from its reference), so the library test, which solves both,
+//! stays ignored.
 
 use crate::run::{self, RunError, SolveOptions};
 use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};

@@ -4,7 +4,8 @@
 //! Clarabel's tolerances are relative to the norms of the data, and an elastic subproblem's
 //! data include the penalty on every slack: its answers carry errors of about `tol · ‖q‖`,
 //! which the SQP would see as a floor on its dual residual. The interior-point solution does
-//! identify the active set, though; solving the equality-constrained KKT system of that set
+//! (nearly) identify the active set, though; from it, a few primal-dual active-set passes
+//! settle on the right face, and solving the equality-constrained KKT system of that face
 //!
 //! ```text
 //! [ H + δI   J_Aᵀ ] [ d ]   [ −g      ]
@@ -65,10 +66,9 @@ impl ElasticQp {
     /// of a primal-dual active-set method (Hintermüller, Ito and Kunisch 2002), or `None` if
     /// they do not settle on a KKT point of `q` (or `sol` used its slacks).
     ///
-    /// An interior-point method resolves curvature only down to its tolerance times the norm
-    /// of the data; directions of much weaker curvature (the oscillating midpoint controls of
-    /// Hermite–Simpson, weighed only by a small regulariser) are barely moved by its steps,
-    /// and the SQP converges sublinearly. The factorised KKT system resolves them exactly.
+    /// When the exact face step runs past the step box (weakly curved directions, such as the
+    /// oscillating midpoint controls of Hermite–Simpson), the passes do not settle and the
+    /// interior-point answer stands.
     pub fn polish(&self, q: &QpData, sol: &QpSolution) -> Option<QpSolution> {
         if sol.s.iter().any(|&s| s > FEAS_TOL) {
             return None;
@@ -187,7 +187,6 @@ impl ElasticQp {
                 trip.push(Triplet::new(c, slot[r], q.j[k]));
             }
         }
-        let exact = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &trip).ok()?;
         trip.extend((0..na).map(|k| Triplet::new(n + k, n + k, -REG)));
         let reg = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &trip).ok()?;
         let lu = reg.as_ref().sp_lu().ok()?;
@@ -205,8 +204,12 @@ impl ElasticQp {
         let mut x = rhs.clone();
         lu.solve_in_place(x.as_mut());
         let scale = (0..dim).fold(1.0_f64, |a, i| a.max(rhs[(i, 0)].abs()));
+        // Residual of the system without the regularisation: K x = K_reg x + REG·y.
         let residual = |x: &Mat<f64>| {
-            let r = &rhs - exact.as_ref() * x;
+            let mut r = &rhs - reg.as_ref() * x;
+            for k in 0..na {
+                r[(n + k, 0)] -= REG * x[(n + k, 0)];
+            }
             let rmax = (0..dim).fold(0.0_f64, |a, i| a.max(r[(i, 0)].abs()));
             (r, rmax)
         };

@@ -1,6 +1,7 @@
 //! A sparse SQP for any [`Nlp`]: elastic (ℓ1-penalised) QP subproblems solved by Clarabel
-//! with the exact Hessian where it can be used ([`convexify`]), a filter line search with a
-//! second-order correction, an adaptive step box, and termination on scaled KKT residuals.
+//! with the exact Hessian where it can be used ([`convexify`]) and polished on their active
+//! set, a filter line search with a second-order correction, an adaptive step box, and
+//! termination on scaled KKT residuals. A failed solve returns its best iterate.
 //!
 //! It knows nothing of optimal control: problems, transcriptions and multibody models are
 //! all behind the [`Nlp`] trait.
@@ -20,7 +21,8 @@ use filter::{Filter, Verdict};
 use serde::{Deserialize, Serialize};
 use std::time::Instant;
 
-/// How a solve ended. Every status comes with the last iterate.
+/// How a solve ended. Every status comes with an iterate: the last one, or for
+/// `IterationLimit` and `NumericalFailure` the best one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SqpStatus {
