@@ -643,22 +643,41 @@ impl Observer for Recorder {
     }
 }
 
-/// `x' = u` with ∫ (u − 0.1 ln u) dt: the optimum is u = 0.1 everywhere, and the first full
-/// step from u = 0.5 (Newton's, −2) lands where the logarithm is NaN.
-struct LogBarrier;
+/// `x' = u` on [0, 1] s from x(0) = 0 (to x(1) = `target` when given), from u = `u_guess`:
+/// the small problems of the failure-path tests, which differ in their cost and bounds.
+struct Integrator {
+    name: &'static str,
+    u_bounds: (f64, f64),
+    target: Option<f64>,
+    u_guess: f64,
+    cost: Cost,
+}
 
-impl Problem for LogBarrier {
+enum Cost {
+    /// ∫ (u − 0.1 ln u) dt: the optimum is u = 0.1 everywhere, and the first full step from
+    /// u = 0.5 (Newton's, −2) lands where the logarithm is NaN.
+    LogBarrier,
+    /// ∫ u² dt.
+    Effort,
+    /// ∫ u² dt plus a term that is 0 everywhere but whose derivative is NaN where x > 0.7
+    /// (0 · √0 with an infinite slope): the guess (x = 0) is fine, the first step is not.
+    NanDerivativeAhead,
+}
+
+impl Problem for Integrator {
     fn name(&self) -> &str {
-        "log_barrier"
+        self.name
     }
     fn states(&self) -> Vec<Var> {
         vec![Var::new("x", "m")]
     }
     fn controls(&self) -> Vec<Var> {
-        vec![Var::new("u", "m/s")]
+        vec![Var::new("u", "m/s").bounds(self.u_bounds.0, self.u_bounds.1)]
     }
     fn boundary_constraints(&self) -> Vec<Var> {
-        vec![Var::new("x(0)", "m").equal(0.0)]
+        let mut v = vec![Var::new("x(0)", "m").equal(0.0)];
+        v.extend(self.target.map(|t| Var::new("x(tf)", "m").equal(t)));
+        v
     }
     fn horizon(&self) -> Horizon {
         Horizon::Fixed { t0: 0.0, tf: 1.0 }
@@ -666,7 +685,7 @@ impl Problem for LogBarrier {
     fn guess(&self) -> Guess {
         Guess::Constant {
             x: vec![0.0],
-            u: vec![0.5],
+            u: vec![self.u_guess],
         }
     }
     fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
@@ -674,15 +693,53 @@ impl Problem for LogBarrier {
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
         b[0] = e.x0[0];
+        if self.target.is_some() {
+            b[1] = e.xf[0];
+        }
     }
-    fn running_cost<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D]) -> D {
-        u[0] - u[0].ln() * 0.1
+    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
+        match self.cost {
+            Cost::LogBarrier => u[0] - u[0].ln() * 0.1,
+            Cost::Effort => u[0] * u[0],
+            // x − x.re() is 0 with x's derivative: √ of it has an infinite slope.
+            Cost::NanDerivativeAhead if x[0].re() > 0.7 => {
+                u[0] * u[0] + (x[0] - x[0].re()).sqrt() * 0.0
+            }
+            Cost::NanDerivativeAhead => u[0] * u[0],
+        }
     }
 }
 
+const FREE: (f64, f64) = (f64::NEG_INFINITY, f64::INFINITY);
+
+const LOG_BARRIER: Integrator = Integrator {
+    name: "log_barrier",
+    u_bounds: FREE,
+    target: None,
+    u_guess: 0.5,
+    cost: Cost::LogBarrier,
+};
+
+/// |u| ≤ 1 for 1 s, from x = 0 to x = 5: out of reach.
+const OUT_OF_REACH: Integrator = Integrator {
+    name: "out_of_reach",
+    u_bounds: (-1.0, 1.0),
+    target: Some(5.0),
+    u_guess: 0.0,
+    cost: Cost::Effort,
+};
+
+const NAN_DERIVATIVE_AHEAD: Integrator = Integrator {
+    name: "nan_derivative_ahead",
+    u_bounds: FREE,
+    target: Some(1.0),
+    u_guess: 0.0,
+    cost: Cost::NanDerivativeAhead,
+};
+
 #[test]
 fn a_nan_during_the_solve_shortens_the_step_and_names_the_point() {
-    let tr = Transcription::new(&LogBarrier, Method::Trapezoidal, 4);
+    let tr = Transcription::new(&LOG_BARRIER, Method::Trapezoidal, 4);
     let set = SqpSettings {
         initial_trust_box: 10.0,
         trust_box: 10.0,
@@ -708,49 +765,9 @@ fn a_nan_during_the_solve_shortens_the_step_and_names_the_point() {
     assert!(r.history[1].step < 1.0, "{:?}", r.history[1]);
 }
 
-/// `x' = u`, |u| ≤ 1 for 1 s, from x = 0 to x = 5: out of reach.
-struct OutOfReach;
-
-impl Problem for OutOfReach {
-    fn name(&self) -> &str {
-        "out_of_reach"
-    }
-    fn states(&self) -> Vec<Var> {
-        vec![Var::new("x", "m")]
-    }
-    fn controls(&self) -> Vec<Var> {
-        vec![Var::new("u", "m/s").bounds(-1.0, 1.0)]
-    }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(0.0),
-            Var::new("x(tf)", "m").equal(5.0),
-        ]
-    }
-    fn horizon(&self) -> Horizon {
-        Horizon::Fixed { t0: 0.0, tf: 1.0 }
-    }
-    fn guess(&self) -> Guess {
-        Guess::Constant {
-            x: vec![0.0],
-            u: vec![0.0],
-        }
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = u[0];
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.xf[0];
-    }
-    fn running_cost<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D]) -> D {
-        u[0] * u[0]
-    }
-}
-
 #[test]
 fn an_unreachable_target_is_infeasible_with_the_violated_constraints_named() {
-    let r = run::solve(&OutOfReach, &quiet_options()).unwrap();
+    let r = run::solve(&OUT_OF_REACH, &quiet_options()).unwrap();
     let s = &r.solution;
     assert_eq!(s.status, SqpStatus::Infeasible, "{}", s.summary());
     assert!(s.iterations < 50, "{}", s.summary());
@@ -827,57 +844,10 @@ fn a_failed_write_leaves_the_previous_file_and_no_temporary() {
     assert_eq!(Solution::read(&good.0).unwrap(), sol);
 }
 
-/// `x' = u` from 0 to 1 with ∫ u² dt, plus a term that is 0 everywhere but whose derivative
-/// is NaN where x > 0.7 (0 · √0 with an infinite slope): the guess (x = 0) is fine, the
-/// first step is not.
-struct NanDerivativeAhead;
-
-impl Problem for NanDerivativeAhead {
-    fn name(&self) -> &str {
-        "nan_derivative_ahead"
-    }
-    fn states(&self) -> Vec<Var> {
-        vec![Var::new("x", "m")]
-    }
-    fn controls(&self) -> Vec<Var> {
-        vec![Var::new("u", "m/s")]
-    }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(0.0),
-            Var::new("x(tf)", "m").equal(1.0),
-        ]
-    }
-    fn horizon(&self) -> Horizon {
-        Horizon::Fixed { t0: 0.0, tf: 1.0 }
-    }
-    fn guess(&self) -> Guess {
-        Guess::Constant {
-            x: vec![0.0],
-            u: vec![0.0],
-        }
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = u[0];
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.xf[0];
-    }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
-        let l = u[0] * u[0];
-        if x[0].re() > 0.7 {
-            // x − x.re() is 0 with x's derivative: √ of it has an infinite slope.
-            return l + (x[0] - x[0].re()).sqrt() * 0.0;
-        }
-        l
-    }
-}
-
 #[test]
 fn a_nan_derivative_during_the_solve_is_named_and_the_last_iterate_kept() {
     let tmp = TempDir::new("nan-derivative");
-    let r = run::solve(&NanDerivativeAhead, &quiet_options()).unwrap();
+    let r = run::solve(&NAN_DERIVATIVE_AHEAD, &quiet_options()).unwrap();
     let s = &r.solution;
     assert_eq!(s.status, SqpStatus::NumericalFailure, "{}", s.summary());
     assert!(
