@@ -16,7 +16,7 @@
 //!   τ − ID(q, q̇, q̈) = 0                  inverse dynamics, box inertia included (eq. 19)
 //!   wrist(q(0)) = wrist_start, wrist(q(T)) = wrist_end                 (eq. 18)
 //!   q̇(0) = q̇(T) = 0                       start and end at rest
-//!   ẏ_wrist ≥ 0                           elevating (eqs. 16–17)
+//!   ẏ_wrist ≥ 0                           elevating (eqs. 16–17), 0 < t < T (rest fixes the ends)
 //!   smoothmax_k(x_e − x_p, y_p − y_top, y_bot − y_p) − ln 3 / k ≥ 0
 //!                                         for 10 points p on each of shank, thigh, trunk and
 //!                                         head: no body point inside the box (eqs. 20–22)
