@@ -1,8 +1,9 @@
 //! Convexification of the Lagrangian Hessian for Clarabel, which needs a positive
 //! semidefinite P.
 //!
-//! First choice, exact: `H + μ J_Eᵀ J_E` over the equality rows `E`, with the linear term
-//! `μ J_Eᵀ (c_E − target)` added to the gradient. On the linearised feasible set this adds a
+//! First choice, exact: `H + μ J_Eᵀ W J_E` over the equality rows `E` (`W` weighs each row by
+//! its inverse squared size), with the linear term `μ J_Eᵀ W (c_E − target)` added to the
+//! gradient. On the linearised feasible set this adds a
 //! constant to the QP objective, so the step and multipliers are those of the exact-Hessian
 //! SQP; and when H is positive definite on the null space of `J_E` (second-order sufficiency)
 //! a large enough μ makes the whole matrix positive definite (Finsler's lemma). A sparse
@@ -57,6 +58,8 @@ pub struct Convexifier {
     check: Pattern,
     symbolic: Option<SymbolicLlt<usize>>,
     mu: f64,
+    /// Weight of each row in the augmented term of the last [`Convexifier::values`].
+    pub weight: Vec<f64>,
 }
 
 impl Convexifier {
@@ -108,6 +111,7 @@ impl Convexifier {
             check,
             symbolic,
             mu: 1.0,
+            weight: vec![0.0; m],
         }
     }
 
@@ -162,13 +166,22 @@ impl Convexifier {
                 jtj[n_jtj + j] = 1.0;
             }
         }
+        // Each row is weighed by its inverse squared size: the automatic scaling leaves
+        // some rows 100 times larger than others (lifting: inverse dynamics against the
+        // defects), and unweighed they would make the augmented matrix 10⁴ times worse
+        // conditioned than the row that needed μ. Any positive weights keep the term
+        // constant on the face.
+        self.weight.iter_mut().for_each(|w| *w = 0.0);
         for r in self.rows.iter().filter(|r| resid[r.row].is_some()) {
             let mut slot = vec![0.0; r.cols.len()];
             for &(k, sl) in &r.entries {
                 slot[sl] += jv[k];
             }
+            let size = slot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let w = if size > 0.0 { 1.0 / (size * size) } else { 0.0 };
+            self.weight[r.row] = w;
             for &(a, b, e) in &r.pairs {
-                jtj[e - self.n_elem] += slot[a] * slot[b];
+                jtj[e - self.n_elem] += w * slot[a] * slot[b];
             }
         }
         let mut mu = self.mu;
@@ -181,7 +194,7 @@ impl Convexifier {
                 for r in &self.rows {
                     if let Some(res) = resid[r.row] {
                         for &(k, sl) in &r.entries {
-                            g[r.cols[sl]] += mu * jv[k] * res;
+                            g[r.cols[sl]] += mu * self.weight[r.row] * jv[k] * res;
                         }
                     }
                 }
@@ -201,7 +214,7 @@ impl Convexifier {
         for r in &self.rows {
             if let Some(res) = resid[r.row] {
                 for &(k, sl) in &r.entries {
-                    g[r.cols[sl]] += mu0 * jv[k] * res;
+                    g[r.cols[sl]] += mu0 * self.weight[r.row] * jv[k] * res;
                 }
             }
         }

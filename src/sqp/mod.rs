@@ -802,7 +802,7 @@ impl<'a> Sqp<'a> {
             let (lam_before, z_before) = (lam.clone(), z.clone());
             lam.copy_from_slice(&s.lambda);
             // With the augmented term the subproblem's multipliers are shifted by its
-            // gradient, μ(c + J d − target) on the weighed rows and μ d on held bounds; the
+            // gradient, μ w (c + J d − target) on the weighed rows and μ d on held bounds; the
             // multipliers of the linearised constraints are the sum. Without this shift the
             // small residuals Clarabel leaves, times a large μ, show up as dual infeasibility.
             if let (false, convexify::Convexity::Exact(mu) | convexify::Convexity::Unverified(mu)) =
@@ -814,8 +814,8 @@ impl<'a> Sqp<'a> {
                         r[row] += v * s.d[col];
                     }
                 }
-                for (l, ri) in lam.iter_mut().zip(&r) {
-                    *l += mu * ri;
+                for ((l, ri), w) in lam.iter_mut().zip(&r).zip(&self.convex.weight) {
+                    *l += mu * w * ri;
                 }
                 for (j, &held) in bound_active.iter().enumerate() {
                     if held {
