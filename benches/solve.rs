@@ -24,51 +24,25 @@ use std::panic::{self, AssertUnwindSafe};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-/// Runs `$body` with `$p` bound to each problem in turn (`$name` its module name): adding a
-/// problem is one line.
-macro_rules! for_each_problem {
-    (|$name:ident, $p:ident| $body:block) => {{
-        macro_rules! one {
-            ($n:literal, $e:expr) => {{
-                let $name: &str = $n;
-                let $p = &$e;
-                $body
-            }};
+/// `for_each_transcription(meshes, f)` calls `f(name, method, N, transcription)` for every
+/// registered problem on each `(method, N)` of `meshes(name)`.
+macro_rules! transcriptions {
+    ($($name:ident: $problem:expr,)*) => {
+        fn for_each_transcription(
+            meshes: impl Fn(&str) -> Vec<(Method, usize)>,
+            mut f: impl FnMut(&str, Method, usize, &dyn Nlp),
+        ) {
+            $(
+                let p = $problem;
+                for (method, n) in meshes(p.name()) {
+                    f(p.name(), method, n, &Transcription::new(&p, method, n));
+                }
+            )*
         }
-        one!("block_move", problems::block_move::BlockMove);
-        one!(
-            "brachistochrone",
-            problems::brachistochrone::Brachistochrone
-        );
-        one!("min_time", problems::min_time::MinTime);
-        one!("goddard", problems::goddard::Goddard);
-        one!("glider", problems::glider::Glider);
-        one!("cart_pole", problems::cart_pole::CartPole);
-        one!("bryson_denham", problems::bryson_denham::BrysonDenham);
-        one!("sliding_mass", problems::sliding_mass::SlidingMass);
-        one!("van_der_pol", problems::van_der_pol::VanDerPol);
-        one!(
-            "lifting",
-            problems::lifting::Lifting::new(Default::default())
-        );
-    }};
+    };
 }
 
-/// The problems of the registry missing from `for_each_problem!` (warned about, not fatal).
-fn warn_unlisted() {
-    let mut listed = Vec::new();
-    for_each_problem!(|name, _p| {
-        listed.push(name);
-    });
-    for e in problems::REGISTRY {
-        if !listed.contains(&e.name) {
-            eprintln!(
-                "warning: problem '{}' is not in benches/solve.rs for_each_problem!",
-                e.name
-            );
-        }
-    }
-}
+predyn::registered_problems!(transcriptions);
 
 fn budget() -> Duration {
     let s = std::env::var("PREDYN_BENCH_BUDGET")
@@ -168,21 +142,17 @@ fn cases(name: &str) -> Vec<(Method, usize)> {
 }
 
 fn bench_solve(c: &mut Criterion) {
-    warn_unlisted();
     let mut g = c.benchmark_group("solve");
     g.sample_size(10)
         .sampling_mode(SamplingMode::Flat)
         .warm_up_time(Duration::from_millis(200))
         .measurement_time(Duration::from_secs(3));
-    for_each_problem!(|name, p| {
-        for (method, n) in cases(name) {
-            let tr = Transcription::new(p, method, n);
-            let id = format!("{}-{n}", method.short());
-            if converges(&format!("{name}/{id}"), &tr) {
-                g.bench_function(BenchmarkId::new(name, &id), |b| {
-                    b.iter(|| black_box(sqp::solve(&tr, &settings(false), &mut sqp::Silent)))
-                });
-            }
+    for_each_transcription(cases, |name, method, n, tr| {
+        let id = format!("{}-{n}", method.short());
+        if converges(&format!("{name}/{id}"), tr) {
+            g.bench_function(BenchmarkId::new(name, &id), |b| {
+                b.iter(|| black_box(sqp::solve(tr, &settings(false), &mut sqp::Silent)))
+            });
         }
     });
     g.finish();
@@ -193,24 +163,22 @@ fn bench_derivatives(c: &mut Criterion) {
     g.sample_size(10)
         .warm_up_time(Duration::from_millis(200))
         .measurement_time(Duration::from_secs(1));
-    for_each_problem!(|name, p| {
-        for n in [50, 400] {
-            let tr = Transcription::new(p, Method::HermiteSimpson, n);
-            let x = tr.initial_point();
-            let lambda: Vec<f64> = (0..tr.m()).map(|i| 1.0 + 0.1 * (i % 7) as f64).collect();
-            let mut d = Derivatives::default();
-            if let Err(e) = tr.eval_derivatives(&x, 1.0, &lambda, &mut d) {
-                eprintln!("derivatives/{name}/hs-{n}: skipped, {e}");
-                continue;
-            }
-            g.bench_function(BenchmarkId::new(name, format!("hs-{n}")), |b| {
-                b.iter(|| {
-                    tr.eval_derivatives(black_box(&x), 1.0, &lambda, &mut d)
-                        .unwrap();
-                    black_box(&d.jac);
-                })
-            });
+    let meshes = |_: &str| vec![(Method::HermiteSimpson, 50), (Method::HermiteSimpson, 400)];
+    for_each_transcription(meshes, |name, _, n, tr| {
+        let x = tr.initial_point();
+        let lambda: Vec<f64> = (0..tr.m()).map(|i| 1.0 + 0.1 * (i % 7) as f64).collect();
+        let mut d = Derivatives::default();
+        if let Err(e) = tr.eval_derivatives(&x, 1.0, &lambda, &mut d) {
+            eprintln!("derivatives/{name}/hs-{n}: skipped, {e}");
+            return;
         }
+        g.bench_function(BenchmarkId::new(name, format!("hs-{n}")), |b| {
+            b.iter(|| {
+                tr.eval_derivatives(black_box(&x), 1.0, &lambda, &mut d)
+                    .unwrap();
+                black_box(&d.jac);
+            })
+        });
     });
     g.finish();
 }

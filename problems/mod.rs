@@ -1,5 +1,5 @@
 //! The registered problems: one file each; adding a problem is adding its file and one line
-//! to [`REGISTRY`].
+//! to [`registered_problems!`](crate::registered_problems).
 
 use crate::Method;
 use crate::run::{RunError, SolveOptions};
@@ -29,18 +29,38 @@ pub struct Entry {
 // ANCHOR_END: entry
 
 // ANCHOR: registry
-pub const REGISTRY: &[Entry] = &[
-    block_move::ENTRY,
-    brachistochrone::ENTRY,
-    min_time::ENTRY,
-    goddard::ENTRY,
-    glider::ENTRY,
-    cart_pole::ENTRY,
-    bryson_denham::ENTRY,
-    sliding_mass::ENTRY,
-    van_der_pol::ENTRY,
-    lifting::ENTRY,
-];
+/// The registered problems in the order `predyn list` prints them, each as its module and its
+/// problem value. `registered_problems!(then)` expands to `then! { module: value, … }`.
+///
+/// This is the only list of them: [`REGISTRY`] is made from it, and so are the tests every
+/// problem must pass (`tests/derivatives.rs`, `tests/properties.rs`, `tests/robustness.rs`),
+/// which need each problem's own type and so cannot take it from `REGISTRY`.
+#[macro_export]
+macro_rules! registered_problems {
+    ($then:ident) => {
+        $then! {
+            block_move: $crate::problems::block_move::BlockMove,
+            brachistochrone: $crate::problems::brachistochrone::Brachistochrone,
+            min_time: $crate::problems::min_time::MinTime,
+            goddard: $crate::problems::goddard::Goddard,
+            glider: $crate::problems::glider::Glider,
+            cart_pole: $crate::problems::cart_pole::CartPole,
+            bryson_denham: $crate::problems::bryson_denham::BrysonDenham,
+            sliding_mass: $crate::problems::sliding_mass::SlidingMass,
+            van_der_pol: $crate::problems::van_der_pol::VanDerPol,
+            lifting: $crate::problems::lifting::Lifting::new(Default::default()),
+        }
+    };
+}
+
+macro_rules! entries {
+    ($($module:ident: $problem:expr,)*) => {
+        &[$($module::ENTRY),*]
+    };
+}
+
+/// The entries of the registered problems, for the command line.
+pub const REGISTRY: &[Entry] = registered_problems!(entries);
 // ANCHOR_END: registry
 
 /// Looks a problem up by name.
@@ -49,4 +69,37 @@ pub fn find(name: &str) -> Result<&'static Entry, RunError> {
         .iter()
         .find(|e| e.name == name)
         .ok_or_else(|| RunError::UnknownProblem(name.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Problem;
+
+    macro_rules! names {
+        ($($module:ident: $problem:expr,)*) => {
+            vec![$((stringify!($module), $module::ENTRY.name, $problem.name().to_string())),*]
+        };
+    }
+
+    /// The robustness test and the benches find a problem's entry by its `name()`, and the
+    /// derivative tests are named after its module: the three names must agree.
+    #[test]
+    fn each_problem_has_the_name_of_its_module_and_entry() {
+        let lines = registered_problems!(names);
+        assert_eq!(lines.len(), REGISTRY.len());
+        for ((module, entry, problem), e) in lines.iter().zip(REGISTRY) {
+            assert_eq!(
+                (*module, *entry, problem.as_str()),
+                (e.name, e.name, e.name)
+            );
+        }
+        for (k, e) in REGISTRY.iter().enumerate() {
+            assert!(
+                REGISTRY[..k].iter().all(|d| d.name != e.name),
+                "'{}' is registered twice",
+                e.name
+            );
+        }
+    }
 }

@@ -20,11 +20,9 @@
 //! the checker notices.
 
 use predyn::nlp::{Derivatives, EvalError, Nlp, Structure};
-use predyn::problems;
 use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
 
-/// The problems checked, one test module per problem (`<name>::trap`, `<name>::hs`, run in
-/// parallel): adding one is one line.
+/// One test module per problem (`<name>::trap`, `<name>::hs`, run in parallel).
 macro_rules! problem_tests {
     ($($name:ident: $problem:expr,)*) => {
         $(
@@ -40,25 +38,12 @@ macro_rules! problem_tests {
                 }
             }
         )*
-        /// The names of the problems checked.
-        fn checked_names() -> Vec<String> {
-            vec![$($problem.name().to_string()),*]
-        }
     };
 }
 
+predyn::registered_problems!(problem_tests);
 problem_tests! {
     everything: Everything,
-    block_move: problems::block_move::BlockMove,
-    brachistochrone: problems::brachistochrone::Brachistochrone,
-    min_time: problems::min_time::MinTime,
-    goddard: problems::goddard::Goddard,
-    glider: problems::glider::Glider,
-    cart_pole: problems::cart_pole::CartPole,
-    bryson_denham: problems::bryson_denham::BrysonDenham,
-    sliding_mass: problems::sliding_mass::SlidingMass,
-    van_der_pol: problems::van_der_pol::VanDerPol,
-    lifting: problems::lifting::Lifting::new(Default::default()),
 }
 
 /// A problem (defined here) that uses every feature of the problem API nonlinearly: free
@@ -478,19 +463,6 @@ fn check_problem<P: Problem>(p: &P, method: Method) {
         failures.len(),
         failures[..failures.len().min(20)].join("\n")
     );
-}
-
-/// Every registered problem is in the list above (a new problem cannot be forgotten).
-#[test]
-fn every_registered_problem_is_checked() {
-    let names = checked_names();
-    for e in problems::REGISTRY {
-        assert!(
-            names.iter().any(|n| n == e.name),
-            "problem '{}' is registered but not in problem_tests!",
-            e.name
-        );
-    }
 }
 
 /// A correct NLP with one deliberate error, to show that the checker fails when it must.

@@ -66,13 +66,9 @@ impl Rng {
 
 // Derivatives --------------------------------------------------------------------------------
 
-/// The registered problems by index: `with_registered!(k, |tr| …)` transcribes problem `k`.
+/// `check_registered(k, …)` checks the `k`-th registered problem.
 macro_rules! registered {
-    ($($problem:expr,)*) => {
-        const REGISTERED: &[&str] = &[$(stringify!($problem)),*];
-        fn registered_names() -> Vec<String> {
-            vec![$($problem.name().to_string()),*]
-        }
+    ($($name:ident: $problem:expr,)*) => {
         fn check_registered(
             k: usize,
             method: Method,
@@ -94,30 +90,7 @@ macro_rules! registered {
     };
 }
 
-registered! {
-    problems::block_move::BlockMove,
-    problems::brachistochrone::Brachistochrone,
-    problems::min_time::MinTime,
-    problems::goddard::Goddard,
-    problems::glider::Glider,
-    problems::cart_pole::CartPole,
-    problems::bryson_denham::BrysonDenham,
-    problems::sliding_mass::SlidingMass,
-    problems::van_der_pol::VanDerPol,
-    problems::lifting::Lifting::new(Default::default()),
-}
-
-#[test]
-fn every_registered_problem_is_in_the_property_test() {
-    let names = registered_names();
-    for e in problems::REGISTRY {
-        assert!(
-            names.iter().any(|n| n == e.name),
-            "'{}' is registered but not in registered!",
-            e.name
-        );
-    }
-}
+predyn::registered_problems!(registered);
 
 /// `σ∇f + Jᵀλ`.
 fn lagrangian_gradient(d: &Derivatives, nlp: &dyn Nlp, sigma: f64, lambda: &[f64]) -> Vec<f64> {
@@ -267,7 +240,7 @@ proptest! {
     #![proptest_config(cases(120))]
     #[test]
     fn derivatives_match_finite_differences_along_random_directions(
-        k in 0..REGISTERED.len(),
+        k in 0..problems::REGISTRY.len(),
         hs in any::<bool>(),
         intervals in 1usize..=5,
         seed in any::<u64>(),

@@ -76,35 +76,28 @@ fn study<P: Problem>(p: &P, method: Method, intervals: usize, seeds: &[u64]) -> 
     }
 }
 
-/// The registered problems except lifting, each at its registered method and mesh (capped).
+/// The registered problems whose robustness is a test of their own (below).
+const OWN_TEST: [&str; 1] = ["lifting"];
+
+/// `library_rows()` studies every registered problem but those of `OWN_TEST`, each at its
+/// registered method and mesh (capped).
 macro_rules! library {
-    ($($problem:expr,)*) => {
+    ($($name:ident: $problem:expr,)*) => {
         fn library_rows() -> Vec<Row> {
             let mut rows = Vec::new();
             $(
                 let p = $problem;
                 let e = problems::find(p.name()).expect("registered");
-                rows.push(study(&p, e.method, e.intervals.min(MAX_INTERVALS), &SEEDS));
+                if !OWN_TEST.contains(&e.name) {
+                    rows.push(study(&p, e.method, e.intervals.min(MAX_INTERVALS), &SEEDS));
+                }
             )*
             rows
-        }
-        fn studied_names() -> Vec<String> {
-            vec![$($problem.name().to_string()),*]
         }
     };
 }
 
-library! {
-    problems::block_move::BlockMove,
-    problems::brachistochrone::Brachistochrone,
-    problems::min_time::MinTime,
-    problems::goddard::Goddard,
-    problems::glider::Glider,
-    problems::cart_pole::CartPole,
-    problems::bryson_denham::BrysonDenham,
-    problems::sliding_mass::SlidingMass,
-    problems::van_der_pol::VanDerPol,
-}
+predyn::registered_problems!(library);
 
 fn table(rows: &[Row]) -> String {
     let mut s = String::from(
@@ -156,18 +149,6 @@ fn library_problems_from_perturbed_guesses() {
 
 /// Perturbed guesses that must converge for a problem that converges from its own.
 const FLOOR: usize = 2;
-
-#[test]
-fn every_registered_problem_is_studied() {
-    let names = studied_names();
-    for e in problems::REGISTRY {
-        assert!(
-            e.name == "lifting" || names.iter().any(|n| n == e.name),
-            "'{}' is registered but not in library!",
-            e.name
-        );
-    }
-}
 
 #[test]
 fn perturbations_are_deterministic_and_move_the_guess() {
