@@ -11,10 +11,11 @@
 //!   exactly what the binary prints: `book/figures.sh` regenerates both.
 //! * The snapshot test that chapters 2 and 8 of the book teach, on `block_move`.
 
+mod common;
+
+use common::{predyn, quiet_options};
 use predyn::problems;
 use predyn::reference;
-use predyn::run::SolveOptions;
-use predyn::sqp::SqpSettings;
 use std::path::{Path, PathBuf};
 
 fn root() -> PathBuf {
@@ -226,17 +227,7 @@ const FAST_FIGURES: [&str; 2] = ["block_move", "brachistochrone"];
 fn figures_are_the_programs_output() {
     for name in FAST_FIGURES {
         let entry = problems::find(name).unwrap();
-        let opts = SolveOptions {
-            method: entry.method,
-            intervals: entry.intervals,
-            settings: SqpSettings {
-                verbose: false,
-                ..Default::default()
-            },
-            params: None,
-            variant: None,
-        };
-        let run = (entry.run)(&opts).unwrap();
+        let run = (entry.run)(&quiet_options(entry.method, entry.intervals)).unwrap();
         assert!(run.solution.status.is_success(), "{name} converges");
         for (file, svg) in &run.figures {
             let path = book_src().join("figures").join(name).join(file);
@@ -259,10 +250,7 @@ fn command_line_help_is_the_programs_output() {
         ("show-help.txt", &["show", "--help"]),
         ("table-help.txt", &["table", "--help"]),
     ] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_predyn"))
-            .args(args)
-            .output()
-            .unwrap();
+        let out = predyn(args);
         assert!(out.status.success());
         let path = book_src().join("cli").join(file);
         let committed = std::fs::read_to_string(&path).unwrap_or_default();

@@ -1,53 +1,12 @@
 //! The `predyn` binary: its commands, its outputs and the validation of `show`. The error
 //! messages of bad command lines and parameter files are in `tests/errors.rs`.
 
+mod common;
+
+use common::{TempDir, predyn, stderr, stdout};
 use predyn::solution::Solution;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-fn predyn(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_predyn"))
-        .args(args)
-        .output()
-        .expect("the predyn binary runs")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-/// A fresh directory under the system's temporary directory, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        static COUNT: AtomicUsize = AtomicUsize::new(0);
-        let p = std::env::temp_dir().join(format!(
-            "predyn-cli-{tag}-{}-{}",
-            std::process::id(),
-            COUNT.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-    fn path(&self) -> &Path {
-        &self.0
-    }
-    fn join(&self, s: &str) -> PathBuf {
-        self.0.join(s)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+use std::path::Path;
+use std::process::Output;
 
 /// Asserts a failed run: exit code 1, nothing on stdout, exactly `message` on stderr.
 fn assert_error(o: &Output, message: &str) {

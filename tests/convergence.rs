@@ -1,6 +1,6 @@
 //! Convergence order of the two collocation methods on problems with closed-form solutions.
 //!
-//! **Linear–quadratic problem** (`Lq`): on `t ∈ [0, T]`, `T = 2`,
+//! **Linear–quadratic problem** (`common::Lq`): on `t ∈ [0, T]`, `T = 2`,
 //!
 //! ```text
 //! minimise ½ ∫ (x² + u²) dt   subject to   ẋ = u,   x(0) = 1,   x(T) = 0.
@@ -41,11 +41,14 @@
 //! Hermite interpolant uses the slopes f(x_k, u_k), which inherit the O(h²) control error, and
 //! multiplies them by h). The bounds asserted below are these with a margin.
 
+mod common;
+
+use common::{Lq, quiet};
 use predyn::solution::Solution;
 use predyn::sqp::{self, Silent, SqpSettings};
 use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
 
-const T: f64 = 2.0;
+const T: f64 = Lq::T;
 const MESHES: [usize; 4] = [10, 20, 40, 80];
 
 fn x_exact(t: f64) -> f64 {
@@ -56,47 +59,6 @@ fn u_exact(t: f64) -> f64 {
 }
 fn j_exact() -> f64 {
     0.5 / T.tanh()
-}
-
-/// ẋ = u, cost ½(x² + u²), x(0) = 1, x(T) = 0.
-struct Lq;
-
-impl Problem for Lq {
-    fn name(&self) -> &str {
-        "lq"
-    }
-    fn states(&self) -> Vec<Var> {
-        vec![Var::new("x", "1")]
-    }
-    fn controls(&self) -> Vec<Var> {
-        vec![Var::new("u", "1")]
-    }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "1").equal(1.0),
-            Var::new("x(T)", "1").equal(0.0),
-        ]
-    }
-    fn horizon(&self) -> Horizon {
-        Horizon::Fixed { t0: 0.0, tf: T }
-    }
-    fn guess(&self) -> Guess {
-        Guess::Linear {
-            x0: vec![1.0],
-            xf: vec![0.0],
-            u: vec![-0.5],
-        }
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = u[0];
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.xf[0];
-    }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
-        (x[0] * x[0] + u[0] * u[0]) * 0.5
-    }
 }
 
 /// ż = z u, cost ½((ln z)² + u²), z(0) = e, z(T) = 1: `Lq` in the variable z = eˣ.
@@ -168,8 +130,7 @@ fn settings() -> SqpSettings {
         tol: 1e-10,
         trust_box: 1e4,
         initial_trust_box: 1e4,
-        verbose: false,
-        ..Default::default()
+        ..quiet()
     }
 }
 

@@ -19,6 +19,9 @@
 //! tests corrupt a correct NLP (a flipped sign, a missing entry or element) and check that
 //! the checker notices.
 
+mod common;
+
+use common::Rng;
 use predyn::nlp::{Derivatives, EvalError, Nlp, Structure};
 use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
 
@@ -127,23 +130,6 @@ const POINTS: usize = 3;
 const RTOL: f64 = 1e-6;
 /// Finite-difference step in scaled variables.
 const STEP: f64 = 1e-5;
-
-/// A tiny deterministic generator (no dev-dependency needed).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform on `[-1, 1]`.
-    fn sym(&mut self) -> f64 {
-        2.0 * self.uniform() - 1.0
-    }
-}
 
 /// The largest relative error seen in each kind of comparison (for the test log).
 #[derive(Default, Debug)]

@@ -10,51 +10,17 @@
 //! names the function, the time and the variables; an unreachable target ends as
 //! `Infeasible` with the violated constraints by name and time.
 
+mod common;
+
+use common::{Recorder, TempDir, predyn, quiet, stderr, stdout};
 use predyn::nlp::Nlp;
 use predyn::run::{self, RunError, SolveOptions};
 use predyn::solution::{Solution, write_atomic};
-use predyn::sqp::{self, Observer, SqpSettings, SqpStatus};
+use predyn::sqp::{self, SqpSettings, SqpStatus};
 use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::atomic::{AtomicUsize, Ordering};
-
-fn predyn(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_predyn"))
-        .args(args)
-        .output()
-        .expect("the predyn binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-/// A fresh directory under the system's temporary directory, removed when dropped.
-struct TempDir(PathBuf);
-
-impl TempDir {
-    fn new(tag: &str) -> Self {
-        static COUNT: AtomicUsize = AtomicUsize::new(0);
-        let p = std::env::temp_dir().join(format!(
-            "predyn-errors-{tag}-{}-{}",
-            std::process::id(),
-            COUNT.fetch_add(1, Ordering::Relaxed)
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TempDir(p)
-    }
-    fn join(&self, s: &str) -> PathBuf {
-        self.0.join(s)
-    }
-}
-
-impl Drop for TempDir {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
+use std::path::Path;
+use std::process::Output;
+use std::sync::atomic::Ordering;
 
 /// The names in `dir` (empty when it does not exist).
 fn files_in(dir: &Path) -> Vec<String> {
@@ -70,7 +36,7 @@ fn files_in(dir: &Path) -> Vec<String> {
 
 /// Checks a failed run: exit code 1, nothing on stdout, exactly `error: message` on stderr.
 fn assert_error(what: &str, o: &Output, message: &str) -> Result<(), String> {
-    let (out, err) = (text(&o.stdout), text(&o.stderr));
+    let (out, err) = (stdout(o), stderr(o));
     if o.status.code() != Some(1)
         || err.trim_end() != format!("error: {message}")
         || !out.is_empty()
@@ -295,8 +261,8 @@ fn bad_command_lines() {
         vec!["frobnicate"],
     ] {
         let o = predyn(&args);
-        if o.status.code() != Some(1) || !text(&o.stderr).starts_with("error: ") {
-            failures.push(format!("{args:?}: {:?} {}", o.status, text(&o.stderr)));
+        if o.status.code() != Some(1) || !stderr(&o).starts_with("error: ") {
+            failures.push(format!("{args:?}: {:?} {}", o.status, stderr(&o)));
         }
     }
     report(failures);
@@ -471,17 +437,9 @@ impl Problem for TestProblem {
     }
 }
 
+/// The test problems are small: 4 trapezoidal intervals.
 fn quiet_options() -> SolveOptions {
-    SolveOptions {
-        method: Method::Trapezoidal,
-        intervals: 4,
-        settings: SqpSettings {
-            verbose: false,
-            ..Default::default()
-        },
-        params: None,
-        variant: None,
-    }
+    common::quiet_options(Method::Trapezoidal, 4)
 }
 
 #[test]
@@ -633,16 +591,6 @@ fn a_guess_outside_the_bounds_is_clipped_with_a_warning() {
 
 // Failed solves are diagnosed ---------------------------------------------------------------
 
-#[derive(Default)]
-struct Recorder {
-    warnings: Vec<String>,
-}
-impl Observer for Recorder {
-    fn warn(&mut self, message: &str) {
-        self.warnings.push(message.to_string());
-    }
-}
-
 /// `x' = u` on [0, 1] s from x(0) = 0 (to x(1) = `target` when given), from u = `u_guess`:
 /// the small problems of the failure-path tests, which differ in their cost and bounds.
 struct Integrator {
@@ -743,8 +691,7 @@ fn a_nan_during_the_solve_shortens_the_step_and_names_the_point() {
     let set = SqpSettings {
         initial_trust_box: 10.0,
         trust_box: 10.0,
-        verbose: false,
-        ..Default::default()
+        ..quiet()
     };
     let mut rec = Recorder::default();
     let r = sqp::solve(&tr, &set, &mut rec);
@@ -814,7 +761,11 @@ fn writes_are_atomic_a_reader_never_sees_a_partial_file() {
             reads += 1;
         }
     });
-    assert_eq!(files_in(&tmp.0), vec!["solution.json"], "no temporary left");
+    assert_eq!(
+        files_in(tmp.path()),
+        vec!["solution.json"],
+        "no temporary left"
+    );
 }
 
 #[test]
@@ -829,19 +780,19 @@ fn a_failed_write_leaves_the_previous_file_and_no_temporary() {
             .starts_with(&format!("cannot write {}: ", target.display())),
         "{e}"
     );
-    assert_eq!(files_in(&tmp.0), vec!["solution.json"]);
+    assert_eq!(files_in(tmp.path()), vec!["solution.json"]);
     assert!(target.join("occupied").is_dir());
     // A complete solution survives a failed write next to it, and reads back unchanged.
     let good = TempDir::new("keep");
     let sol = run::solve(&TestProblem(Fault::None), &quiet_options())
         .unwrap()
         .solution;
-    sol.write(&good.0).unwrap();
+    sol.write(good.path()).unwrap();
     let before = std::fs::read(good.join("solution.json")).unwrap();
     let bad_dir = good.join("solution.json").join("x");
     assert!(sol.write(&bad_dir).is_err());
     assert_eq!(std::fs::read(good.join("solution.json")).unwrap(), before);
-    assert_eq!(Solution::read(&good.0).unwrap(), sol);
+    assert_eq!(Solution::read(good.path()).unwrap(), sol);
 }
 
 #[test]
@@ -863,8 +814,8 @@ fn a_nan_derivative_during_the_solve_is_named_and_the_last_iterate_kept() {
         "{}",
         s.summary()
     );
-    s.write(&tmp.0).unwrap();
-    assert_eq!(&Solution::read(&tmp.0).unwrap(), s);
+    s.write(tmp.path()).unwrap();
+    assert_eq!(&Solution::read(tmp.path()).unwrap(), s);
 }
 
 /// A two-variable NLP (min x² + y² subject to x + y = 1) whose derivatives are broken in one
@@ -937,9 +888,8 @@ fn broken_derivatives_end_the_solve_without_a_panic() {
         ("NaN Jacobian", SqpStatus::NumericalFailure, qp_failed),
     ];
     let set = SqpSettings {
-        verbose: false,
         max_iter: 50,
-        ..Default::default()
+        ..quiet()
     };
     let mut failures = Vec::new();
     for (kind, status, message) in cases {

@@ -23,14 +23,17 @@
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use common::{Rng, quiet};
 use predyn::nlp::{Derivatives, Nlp};
 use predyn::problems::{self, lifting::LiftingParams};
 use predyn::run::parse_params;
-use predyn::sqp::{self, Silent, SqpSettings, SqpStatus};
+use predyn::sqp::{self, Silent, SqpStatus};
 use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -48,19 +51,6 @@ fn cases(n: u32) -> ProptestConfig {
         // prints its minimal input instead.
         failure_persistence: None,
         ..ProptestConfig::default()
-    }
-}
-
-/// A deterministic generator for the random point, multipliers and direction of a case.
-struct Rng(u64);
-impl Rng {
-    fn sym(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
     }
 }
 
@@ -526,8 +516,7 @@ proptest! {
         // trapezoidal step is nearly singular and the states grow by 40× an interval.
         let intervals = intervals.max(lq_min_intervals(&lq));
         let tr = Transcription::new(&lq, Method::Trapezoidal, intervals);
-        let settings = SqpSettings { verbose: false, ..Default::default() };
-        let r = sqp::solve(&tr, &settings, &mut Silent);
+        let r = sqp::solve(&tr, &quiet(), &mut Silent);
         prop_assert_eq!(r.status, SqpStatus::Converged, "{:?}: {}", lq, r.message);
         let (obj, z) = clarabel_lq(&lq, intervals);
         prop_assert!(
@@ -745,11 +734,7 @@ fn nearly_singular_trapezoidal_lq_is_feasible() {
         duration: 2.6918522329480563,
     };
     let tr = Transcription::new(&lq, Method::Trapezoidal, 3);
-    let settings = SqpSettings {
-        verbose: false,
-        ..Default::default()
-    };
-    let r = sqp::solve(&tr, &settings, &mut Silent);
+    let r = sqp::solve(&tr, &quiet(), &mut Silent);
     let (obj, _) = clarabel_lq(&lq, 3);
     assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
     assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));

@@ -7,10 +7,12 @@
 //! 30 s); the floor asserted is what the current solver meets (see `FLOOR`). Lifting has its own test,
 //! ignored while the SQP does not converge on it even from its nominal guess.
 
+mod common;
+
+use common::quiet_options;
 use predyn::problem::Perturbed;
 use predyn::problems::{self, lifting::Lifting};
-use predyn::run::{self, SolveOptions};
-use predyn::sqp::SqpSettings;
+use predyn::run;
 use predyn::{Method, Problem};
 use std::time::Instant;
 
@@ -32,23 +34,10 @@ struct Row {
     seconds: f64,
 }
 
-fn options(method: Method, intervals: usize) -> SolveOptions {
-    SolveOptions {
-        method,
-        intervals,
-        settings: SqpSettings {
-            verbose: false,
-            ..Default::default()
-        },
-        params: None,
-        variant: None,
-    }
-}
-
 /// Solves `p` from its guess and from one perturbed guess per seed.
 fn study<P: Problem>(p: &P, method: Method, intervals: usize, seeds: &[u64]) -> Row {
     let start = Instant::now();
-    let opts = options(method, intervals);
+    let opts = quiet_options(method, intervals);
     let nominal = run::solve(p, &opts)
         .expect("the nominal problem is well defined")
         .solution

@@ -9,9 +9,12 @@
 //! and bound multipliers' signs, redundant equalities, and (ignored until fixed) a known
 //! defect of the reported bound multipliers.
 
+mod common;
+
+use common::{Lq, Recorder, quiet};
 use predyn::nlp::{Derivatives, EvalError, Nlp, Structure};
-use predyn::sqp::{self, IterationLog, Observer, Silent, SqpResult, SqpSettings, SqpStatus};
-use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
+use predyn::sqp::{self, Silent, SqpResult, SqpSettings, SqpStatus};
+use predyn::{Method, Transcription};
 
 const INF: f64 = f64::INFINITY;
 
@@ -124,29 +127,6 @@ impl Nlp for Dense {
     }
     fn describe_constraint(&self, i: usize) -> String {
         self.names[i].to_string()
-    }
-}
-
-/// Settings for these tests: quiet, otherwise the defaults.
-fn quiet() -> SqpSettings {
-    SqpSettings {
-        verbose: false,
-        ..Default::default()
-    }
-}
-
-/// Records warnings.
-#[derive(Default)]
-struct Recorder {
-    warnings: Vec<String>,
-    iterations: usize,
-}
-impl Observer for Recorder {
-    fn iteration(&mut self, _log: &IterationLog) {
-        self.iterations += 1;
-    }
-    fn warn(&mut self, message: &str) {
-        self.warnings.push(message.to_string());
     }
 }
 
@@ -530,47 +510,6 @@ fn redundant_equalities_do_not_break_the_subproblem() {
 }
 
 // Known defects ---------------------------------------------------------------------------
-
-/// ẋ = u, minimise ½∫₀² (x² + u²) dt, x(0) = 1, x(2) = 0 (as in `tests/convergence.rs`).
-struct Lq;
-
-impl Problem for Lq {
-    fn name(&self) -> &str {
-        "lq"
-    }
-    fn states(&self) -> Vec<Var> {
-        vec![Var::new("x", "1")]
-    }
-    fn controls(&self) -> Vec<Var> {
-        vec![Var::new("u", "1")]
-    }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "1").equal(1.0),
-            Var::new("x(T)", "1").equal(0.0),
-        ]
-    }
-    fn horizon(&self) -> Horizon {
-        Horizon::Fixed { t0: 0.0, tf: 2.0 }
-    }
-    fn guess(&self) -> Guess {
-        Guess::Linear {
-            x0: vec![1.0],
-            xf: vec![0.0],
-            u: vec![-0.5],
-        }
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = u[0];
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.xf[0];
-    }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
-        (x[0] * x[0] + u[0] * u[0]) * 0.5
-    }
-}
 
 /// The reported bound multipliers of variables without bounds must be zero, and at a
 /// `Converged` point the Lagrangian gradient without them must be small.
