@@ -19,12 +19,13 @@
 //! tests corrupt a correct NLP (a flipped sign, a missing entry or element) and check that
 //! the checker notices.
 
+mod common;
+
+use common::Rng;
 use predyn::nlp::{Derivatives, EvalError, Nlp, Structure};
-use predyn::problems;
 use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
 
-/// The problems checked, one test module per problem (`<name>::trap`, `<name>::hs`, run in
-/// parallel): adding one is one line.
+/// One test module per problem (`<name>::trap`, `<name>::hs`, run in parallel).
 macro_rules! problem_tests {
     ($($name:ident: $problem:expr,)*) => {
         $(
@@ -40,25 +41,12 @@ macro_rules! problem_tests {
                 }
             }
         )*
-        /// The names of the problems checked.
-        fn checked_names() -> Vec<String> {
-            vec![$($problem.name().to_string()),*]
-        }
     };
 }
 
+predyn::registered_problems!(problem_tests);
 problem_tests! {
     everything: Everything,
-    block_move: problems::block_move::BlockMove,
-    brachistochrone: problems::brachistochrone::Brachistochrone,
-    min_time: problems::min_time::MinTime,
-    goddard: problems::goddard::Goddard,
-    glider: problems::glider::Glider,
-    cart_pole: problems::cart_pole::CartPole,
-    bryson_denham: problems::bryson_denham::BrysonDenham,
-    sliding_mass: problems::sliding_mass::SlidingMass,
-    van_der_pol: problems::van_der_pol::VanDerPol,
-    lifting: problems::lifting::Lifting::new(Default::default()),
 }
 
 /// A problem (defined here) that uses every feature of the problem API nonlinearly: free
@@ -142,23 +130,6 @@ const POINTS: usize = 3;
 const RTOL: f64 = 1e-6;
 /// Finite-difference step in scaled variables.
 const STEP: f64 = 1e-5;
-
-/// A tiny deterministic generator (no dev-dependency needed).
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        (z >> 11) as f64 / (1u64 << 53) as f64
-    }
-    /// Uniform on `[-1, 1]`.
-    fn sym(&mut self) -> f64 {
-        2.0 * self.uniform() - 1.0
-    }
-}
 
 /// The largest relative error seen in each kind of comparison (for the test log).
 #[derive(Default, Debug)]
@@ -478,19 +449,6 @@ fn check_problem<P: Problem>(p: &P, method: Method) {
         failures.len(),
         failures[..failures.len().min(20)].join("\n")
     );
-}
-
-/// Every registered problem is in the list above (a new problem cannot be forgotten).
-#[test]
-fn every_registered_problem_is_checked() {
-    let names = checked_names();
-    for e in problems::REGISTRY {
-        assert!(
-            names.iter().any(|n| n == e.name),
-            "problem '{}' is registered but not in problem_tests!",
-            e.name
-        );
-    }
 }
 
 /// A correct NLP with one deliberate error, to show that the checker fails when it must.

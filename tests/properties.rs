@@ -23,14 +23,17 @@
 // Index loops read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
+mod common;
+
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
+use common::{Rng, quiet};
 use predyn::nlp::{Derivatives, Nlp};
 use predyn::problems::{self, lifting::LiftingParams};
 use predyn::run::parse_params;
-use predyn::sqp::{self, Silent, SqpSettings, SqpStatus};
+use predyn::sqp::{self, Silent, SqpStatus};
 use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
 use proptest::prelude::*;
 use proptest::test_runner::TestCaseError;
@@ -51,28 +54,11 @@ fn cases(n: u32) -> ProptestConfig {
     }
 }
 
-/// A deterministic generator for the random point, multipliers and direction of a case.
-struct Rng(u64);
-impl Rng {
-    fn sym(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
-    }
-}
-
 // Derivatives --------------------------------------------------------------------------------
 
-/// The registered problems by index: `with_registered!(k, |tr| …)` transcribes problem `k`.
+/// `check_registered(k, …)` checks the `k`-th registered problem.
 macro_rules! registered {
-    ($($problem:expr,)*) => {
-        const REGISTERED: &[&str] = &[$(stringify!($problem)),*];
-        fn registered_names() -> Vec<String> {
-            vec![$($problem.name().to_string()),*]
-        }
+    ($($name:ident: $problem:expr,)*) => {
         fn check_registered(
             k: usize,
             method: Method,
@@ -94,30 +80,7 @@ macro_rules! registered {
     };
 }
 
-registered! {
-    problems::block_move::BlockMove,
-    problems::brachistochrone::Brachistochrone,
-    problems::min_time::MinTime,
-    problems::goddard::Goddard,
-    problems::glider::Glider,
-    problems::cart_pole::CartPole,
-    problems::bryson_denham::BrysonDenham,
-    problems::sliding_mass::SlidingMass,
-    problems::van_der_pol::VanDerPol,
-    problems::lifting::Lifting::new(Default::default()),
-}
-
-#[test]
-fn every_registered_problem_is_in_the_property_test() {
-    let names = registered_names();
-    for e in problems::REGISTRY {
-        assert!(
-            names.iter().any(|n| n == e.name),
-            "'{}' is registered but not in registered!",
-            e.name
-        );
-    }
-}
+predyn::registered_problems!(registered);
 
 /// `σ∇f + Jᵀλ`.
 fn lagrangian_gradient(d: &Derivatives, nlp: &dyn Nlp, sigma: f64, lambda: &[f64]) -> Vec<f64> {
@@ -267,7 +230,7 @@ proptest! {
     #![proptest_config(cases(120))]
     #[test]
     fn derivatives_match_finite_differences_along_random_directions(
-        k in 0..REGISTERED.len(),
+        k in 0..problems::REGISTRY.len(),
         hs in any::<bool>(),
         intervals in 1usize..=5,
         seed in any::<u64>(),
@@ -553,8 +516,7 @@ proptest! {
         // trapezoidal step is nearly singular and the states grow by 40× an interval.
         let intervals = intervals.max(lq_min_intervals(&lq));
         let tr = Transcription::new(&lq, Method::Trapezoidal, intervals);
-        let settings = SqpSettings { verbose: false, ..Default::default() };
-        let r = sqp::solve(&tr, &settings, &mut Silent);
+        let r = sqp::solve(&tr, &quiet(), &mut Silent);
         prop_assert_eq!(r.status, SqpStatus::Converged, "{:?}: {}", lq, r.message);
         let (obj, z) = clarabel_lq(&lq, intervals);
         prop_assert!(
@@ -772,11 +734,7 @@ fn nearly_singular_trapezoidal_lq_is_feasible() {
         duration: 2.6918522329480563,
     };
     let tr = Transcription::new(&lq, Method::Trapezoidal, 3);
-    let settings = SqpSettings {
-        verbose: false,
-        ..Default::default()
-    };
-    let r = sqp::solve(&tr, &settings, &mut Silent);
+    let r = sqp::solve(&tr, &quiet(), &mut Silent);
     let (obj, _) = clarabel_lq(&lq, 3);
     assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
     assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));
