@@ -9,6 +9,7 @@
 #
 #   book/figures.sh             block_move, brachistochrone and the help texts (seconds)
 #   book/figures.sh --lifting   also the lifting figures and log (a solve of 1.5 to 4 minutes)
+#                               and the paper variant's figures, summary and guesses (a minute)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 repo=$PWD
@@ -48,6 +49,18 @@ if [[ "${1:-}" == "--lifting" ]]; then
     } > book/src/generated/lifting-log.txt
     cp "$tmp/lifting.stdout" book/src/generated/lifting-summary.txt
     rm book/src/generated/lifting-solve.txt
+    # The paper variant (seconds), solved where the collocation solution above was written
+    # so that its summary shows the two side by side; and its non-uniqueness (five guesses).
+    (cd "$tmp" && "$predyn" solve lifting --variant paper > paper.stdout 2> paper.stderr) || [[ $? -eq 2 ]]
+    mkdir -p book/src/figures/lifting-paper
+    rm -f book/src/figures/lifting-paper/*.svg
+    cp "$tmp/out/lifting-paper"/*.svg book/src/figures/lifting-paper/
+    {
+        echo "\$ predyn solve lifting --variant paper"
+        cat "$tmp/paper.stderr" "$tmp/paper.stdout"
+    } > book/src/generated/lifting-paper.txt
+    cargo test --release --quiet --test lifting_paper the_optimum_is_not_unique -- --nocapture \
+        | grep -E '°|apart' > book/src/generated/lifting-paper-guesses.txt
     # An impossible task, on a coarse mesh: what the diagnostics of a failed solve look like.
     cp book/examples/unreachable.toml "$tmp/"
     {
@@ -69,10 +82,14 @@ fi
         "$predyn" solve lifting --params "$f" 2>&1 || true
     done
 ) > book/src/generated/params-errors.txt
-{
-    echo "\$ predyn solve lifting --variant paper"
-    "$predyn" solve lifting --variant paper 2>&1 || true
-} > book/src/generated/variant-paper.txt
+(
+    cd "$tmp"
+    for args in "--variant nonsense" "--variant paper --intervals 20"; do
+        echo "\$ predyn solve lifting $args"
+        # shellcheck disable=SC2086
+        "$predyn" solve lifting $args 2>&1 || true
+    done
+) > book/src/generated/variant-errors.txt
 
 mkdir -p book/src/cli
 "$predyn" --help > book/src/cli/help.txt

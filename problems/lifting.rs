@@ -29,8 +29,16 @@
 //! the generalised forces). The box occupies x ∈ [x_w − depth/2, x_w + depth/2],
 //! y ∈ [y_w − height, y_w].
 //!
-//! The direct-collocation problem above ([`Lifting`]); the paper's own spline
-//! parameterisation (spec §6) is not implemented yet.
+//! Two formulations (`--variant`): the direct-collocation problem above ([`Lifting`], the
+//! default, `collocation`), and the paper's own (`paper`, spec §6, [`paper::LiftingPaper`]):
+//! cubic B-spline joint angles with 5 control points, torques at 10 points, every constraint
+//! at those points only, Σ τ1(t_i)² minimised, the box's weight only (eq. 12), no rest
+//! conditions, the elevating constraint as y_w(t_i) ≥ y_w(t_{i−1}), no regulariser. It is
+//! solved by the spline transcription (`crate::transcription::spline`): from the spec's
+//! posture in 24 iterations, to Σ τ1(t_i)² ≈ 1e-32. It is reported by the same figures and
+//! a summary that puts what it imposes, at its points, beside what its motion does between
+//! them — not at rest at its ends, and, from other guesses (the optimum is not unique),
+//! with ankle torques up to 20 N·m and TMA behind the heel.
 //!
 //! What it taught the solver: the first QP linearised at the spec's guess is infeasible
 //! (the wrist is far from its start), so the SQP's subproblems are elastic (ℓ1 slacks) from
@@ -48,6 +56,7 @@ use crate::{Endpoints, Guess, Horizon, Method, Problem, Var};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
+pub mod paper;
 pub mod report;
 
 pub const ENTRY: super::Entry = super::Entry {
@@ -58,19 +67,30 @@ pub const ENTRY: super::Entry = super::Entry {
     run: run_lifting,
 };
 
+/// The formulations of `--variant`, the default first.
+pub const VARIANTS: &[super::Variant] = &[
+    super::Variant {
+        name: "collocation",
+        summary: "direct collocation, spec §4; the default",
+        mesh: true,
+    },
+    super::Variant {
+        name: paper::NAME,
+        summary: "the paper's B-splines with constraints at 10 points, spec §6",
+        mesh: false,
+    },
+];
+
 fn run_lifting(o: &SolveOptions) -> Result<run::Run, RunError> {
+    let variant = super::check_variant("lifting", VARIANTS, o.variant.as_deref())?;
     let params: LiftingParams = run::read_params(o.params.as_deref())?;
-    match o.variant.as_deref() {
-        None | Some("collocation") => {
-            let problem = Lifting::new(params);
-            let mut r = run::solve(&problem, o)?;
-            report::extend(&problem, &mut r)?;
-            Ok(r)
-        }
-        Some(v) => Err(RunError::Option(format!(
-            "problem 'lifting' has no variant '{v}' (only 'collocation' exists; the paper variant is not implemented yet)"
-        ))),
+    if variant == paper::NAME {
+        return paper::run(params, o);
     }
+    let problem = Lifting::new(params);
+    let mut r = run::solve(&problem, o)?;
+    report::extend(&problem, &mut r)?;
+    Ok(r)
 }
 
 // ANCHOR: params

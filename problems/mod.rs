@@ -43,6 +43,48 @@ pub const REGISTRY: &[Entry] = &[
 ];
 // ANCHOR_END: registry
 
+/// A named formulation of a problem, chosen with `--variant NAME`.
+pub struct Variant {
+    pub name: &'static str,
+    pub summary: &'static str,
+    /// Whether `--method` and `--intervals` apply (a collocation mesh).
+    pub mesh: bool,
+}
+
+/// The variants a problem offers, its default first; empty for a problem with one
+/// formulation.
+pub fn variants(problem: &str) -> &'static [Variant] {
+    match problem {
+        "lifting" => lifting::VARIANTS,
+        _ => &[],
+    }
+}
+
+/// The variant `requested` of `problem` (the default when none): an error listing the
+/// variants when there is no such one.
+pub fn check_variant(
+    problem: &str,
+    variants: &'static [Variant],
+    requested: Option<&str>,
+) -> Result<&'static str, RunError> {
+    let Some(v) = requested else {
+        return Ok(variants.first().map_or("", |d| d.name));
+    };
+    match variants.iter().find(|d| d.name == v) {
+        Some(d) => Ok(d.name),
+        None => {
+            let list: Vec<String> = variants
+                .iter()
+                .map(|d| format!("'{}' ({})", d.name, d.summary))
+                .collect();
+            Err(RunError::Option(format!(
+                "problem '{problem}' has no variant '{v}'; its variants are {}",
+                list.join(", ")
+            )))
+        }
+    }
+}
+
 /// Looks a problem up by name.
 pub fn find(name: &str) -> Result<&'static Entry, RunError> {
     REGISTRY

@@ -37,13 +37,15 @@ pub enum Command {
         /// Number of mesh intervals.
         #[arg(long, short = 'n')]
         intervals: Option<usize>,
-        /// Output directory (default out/NAME).
+        /// Output directory (default out/NAME; out/NAME-VARIANT for a variant other than the
+        /// problem's default).
         #[arg(long)]
         out: Option<PathBuf>,
         /// TOML file overriding the problem's parameters.
         #[arg(long)]
         params: Option<PathBuf>,
-        /// Alternative formulation offered by the problem.
+        /// Alternative formulation offered by the problem (lifting: collocation, its default,
+        /// or paper).
         #[arg(long)]
         variant: Option<String>,
         /// KKT tolerance.
@@ -124,6 +126,18 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
             quiet,
         } => {
             let entry = problems::find(&name)?;
+            // A variant is checked before anything is written; one without a collocation
+            // mesh refuses the mesh options rather than ignoring them.
+            let variants = problems::variants(&name);
+            if !variants.is_empty() {
+                let v = problems::check_variant(&name, variants, variant.as_deref())?;
+                let meshless = variants.iter().any(|d| d.name == v && !d.mesh);
+                if meshless && (method.is_some() || intervals.is_some()) {
+                    return Err(RunError::Option(format!(
+                        "--method and --intervals do not apply to variant '{v}' of '{name}': it is not transcribed by collocation on a mesh"
+                    )));
+                }
+            }
             let method = match method {
                 Some(m) => m.parse::<Method>().map_err(RunError::Option)?,
                 None => entry.method,
@@ -139,7 +153,16 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
                     "--tol must be in (0, 1), got {tol}"
                 )));
             }
-            let dir = out.unwrap_or_else(|| PathBuf::from("out").join(&name));
+            // A variant other than the default writes beside the default, not over it.
+            let dir = out.unwrap_or_else(|| {
+                let default = variants.first().map(|d| d.name);
+                match variant.as_deref() {
+                    Some(v) if Some(v) != default => {
+                        PathBuf::from("out").join(format!("{name}-{v}"))
+                    }
+                    _ => PathBuf::from("out").join(&name),
+                }
+            });
             // Fail before a long solve if the results could not be written.
             std::fs::create_dir_all(&dir).map_err(|e| {
                 RunError::Option(format!(

@@ -1,8 +1,12 @@
-//! Solving a registered problem end to end: transcribe, solve, collect, plot.
+//! Solving a registered problem end to end: transcribe (by collocation, or with B-splines
+//! for a second-order problem), solve, collect, plot.
 
 use crate::Problem;
+use crate::nlp::Nlp;
+use crate::problem::DefinitionError;
 use crate::solution::{Solution, SolutionError};
-use crate::sqp::{self, Observer, PrintLog, SqpSettings};
+use crate::sqp::{self, Observer, PrintLog, SqpResult, SqpSettings};
+use crate::transcription::spline::{SecondOrder, SplineMesh, SplineTranscription};
 use crate::transcription::{Method, Transcription};
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
@@ -128,20 +132,47 @@ pub fn no_params_or_variant(name: &str, opts: &SolveOptions) -> Result<(), RunEr
 /// before any solve; a guess outside the bounds is clipped, with a warning printed (unless
 /// quiet) and kept in [`Solution::warnings`].
 pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
-    let definition = |e: crate::problem::DefinitionError| RunError::Definition {
+    let (tr, warnings) = checked(problem, || {
+        let tr = Transcription::try_new(problem, opts.method, opts.intervals)?;
+        let warnings = tr.check_guess()?;
+        Ok((tr, warnings))
+    })?;
+    let result = solve_nlp(&tr, &warnings, opts);
+    finish(Solution::new(&tr, &result), warnings)
+}
+
+/// Transcribes `problem` with B-spline positions on `mesh`
+/// ([`crate::transcription::spline`]) and solves it like [`solve`]; `opts.method` and
+/// `opts.intervals` do not apply.
+pub fn solve_spline<P: SecondOrder>(
+    problem: &P,
+    mesh: &SplineMesh,
+    opts: &SolveOptions,
+) -> Result<Run, RunError> {
+    let (tr, warnings) = checked(problem, || {
+        let tr = SplineTranscription::try_new(problem, mesh.clone())?;
+        let warnings = tr.check_guess()?;
+        Ok((tr, warnings))
+    })?;
+    let result = solve_nlp(&tr, &warnings, opts);
+    finish(tr.solution(&result), warnings)
+}
+
+/// Runs `build` (a transcription and the check of its guess), turning a definition error or
+/// a panic of a problem function into a [`RunError::Definition`].
+fn checked<P: Problem, T>(
+    problem: &P,
+    build: impl FnOnce() -> Result<T, DefinitionError>,
+) -> Result<T, RunError> {
+    let definition = |e: DefinitionError| RunError::Definition {
         problem: problem.name().to_string(),
         message: e.0,
     };
     // A problem function that panics (typically by writing more outputs than it declares)
     // does so at the first evaluations, here: it becomes an error that says which sizes
     // were declared.
-    let checked = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let tr = Transcription::try_new(problem, opts.method, opts.intervals)?;
-        let warnings = tr.check_guess()?;
-        Ok((tr, warnings))
-    }));
-    let (tr, warnings) = match checked {
-        Ok(r) => r.map_err(definition)?,
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(build)) {
+        Ok(r) => r.map_err(definition),
         Err(payload) => {
             let what = payload
                 .downcast_ref::<&str>()
@@ -149,22 +180,29 @@ pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunErr
                 .or_else(|| payload.downcast_ref::<String>().cloned())
                 .unwrap_or_else(|| "(no message)".into());
             let count = |n: usize, one: &str| format!("{n} {one}{}", if n == 1 { "" } else { "s" });
-            return Err(definition(crate::problem::DefinitionError(format!(
+            Err(definition(DefinitionError(format!(
                 "a problem function panicked: {what}; dynamics, path and boundary must write only their declared outputs ({}, {}, {})",
                 count(problem.states().len(), "state"),
                 count(problem.path_constraints().len(), "path constraint"),
                 count(problem.boundary_constraints().len(), "boundary constraint"),
-            ))));
+            ))))
         }
-    };
+    }
+}
+
+/// Solves a transcribed problem, printing the guess's warnings first (unless quiet).
+fn solve_nlp(nlp: &dyn Nlp, warnings: &[String], opts: &SolveOptions) -> SqpResult {
     let mut log = PrintLog {
         quiet: !opts.settings.verbose,
     };
-    for w in &warnings {
+    for w in warnings {
         log.warn(w);
     }
-    let result = sqp::solve(&tr, &opts.settings, &mut log);
-    let mut solution = Solution::new(&tr, &result);
+    sqp::solve(nlp, &opts.settings, &mut log)
+}
+
+/// The run of a solution: its warnings and its trajectory figure.
+fn finish(mut solution: Solution, warnings: Vec<String>) -> Result<Run, RunError> {
     solution.warnings = warnings;
     let svg = crate::plot::trajectory_svg(&solution).map_err(|message| RunError::Plot {
         name: "trajectory.svg".into(),

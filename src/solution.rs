@@ -4,6 +4,7 @@
 use crate::nlp::Nlp;
 use crate::problem::Problem;
 use crate::sqp::{IterationLog, Kkt, SqpResult, SqpStatus, Violation};
+use crate::transcription::spline::SplineTrajectory;
 use crate::transcription::{Method, Transcription, interpolate};
 use serde::{Deserialize, Serialize};
 use std::io::Write;
@@ -30,7 +31,10 @@ pub enum SolutionError {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Solution {
     pub problem: String,
+    /// The collocation method; for a spline solution ([`Solution::spline`]) `Trapezoidal`,
+    /// the rule its free controls follow between the points.
     pub method: Method,
+    /// Mesh intervals; for a spline solution, the intervals between its points.
     pub intervals: usize,
     pub status: SqpStatus,
     /// What went wrong and what to try, when the status is not a success.
@@ -66,6 +70,11 @@ pub struct Solution {
     #[serde(default)]
     pub warnings: Vec<String>,
     pub history: Vec<IterationLog>,
+    /// The B-spline trajectory of a solution of the spline transcription
+    /// ([`crate::transcription::spline`]): its positions, velocities and accelerations
+    /// between the points (`time` is then the points where the problem was imposed).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub spline: Option<SplineTrajectory>,
 }
 
 impl Solution {
@@ -129,11 +138,30 @@ impl Solution {
             violations: r.violations.clone(),
             warnings: Vec::new(),
             history: r.history.clone(),
+            spline: None,
         }
     }
 
-    /// States and controls at any time, interpolated as the method defines them.
+    /// States and controls at any time, interpolated as the method defines them; for a
+    /// spline solution, the splines' positions, velocities and accelerations, the other
+    /// controls linear between the points.
     pub fn sample(&self, t: f64) -> (Vec<f64>, Vec<f64>) {
+        if let Some(sp) = &self.spline {
+            let n = self.time.len();
+            let t = t.clamp(self.time[0], self.time[n - 1]);
+            let k = (0..n - 1).find(|&k| t <= self.time[k + 1]).unwrap_or(n - 2);
+            let h = self.time[k + 1] - self.time[k];
+            let a = if h > 0.0 { (t - self.time[k]) / h } else { 0.0 };
+            let lerp = |v: &[Vec<f64>]| -> Vec<f64> {
+                v[k].iter()
+                    .zip(&v[k + 1])
+                    .map(|(p, q)| p + a * (q - p))
+                    .collect()
+            };
+            let (mut x, mut u) = (lerp(&self.states), lerp(&self.controls));
+            sp.sample_into(t, &mut x, &mut u);
+            return (x, u);
+        }
         interpolate(
             self.method,
             &self.time,
@@ -228,6 +256,23 @@ impl Solution {
                 )));
             }
         }
+        if let Some(sp) = &s.spline {
+            let (nx, nu) = (s.state_names.len(), s.control_names.len());
+            let ok = !sp.basis.is_empty()
+                && sp.basis.degree >= 2
+                && sp.basis.knots.windows(2).all(|w| w[0] <= w[1])
+                && sp.coefficients.len() == sp.dofs.len()
+                && sp.coefficients.iter().all(|c| c.len() == sp.basis.len())
+                && sp
+                    .dofs
+                    .iter()
+                    .all(|d| d.position < nx && d.velocity < nx && d.acceleration < nu);
+            if !ok {
+                return Err(invalid(
+                    "its 'spline' does not fit its knots, states and controls".into(),
+                ));
+            }
+        }
         if s.parameters.len() != s.parameter_names.len() {
             return Err(invalid(
                 "'parameters' does not match 'parameter_names'".into(),
@@ -238,16 +283,27 @@ impl Solution {
 
     /// A short human summary.
     pub fn summary(&self) -> String {
+        let transcription = match &self.spline {
+            Some(sp) => format!(
+                "transcription = B-splines of degree {} with {} coefficients per position, imposed at {} points",
+                sp.basis.degree,
+                sp.basis.len(),
+                self.time.len()
+            ),
+            None => format!(
+                "method = {} with {} intervals",
+                self.method.short(),
+                self.intervals
+            ),
+        };
         let mut s = format!(
-            "{}: {:?} after {} iterations ({} QP iterations, {:.3} s)\n  objective = {:.10}\n  method = {} with {} intervals, final time = {:.6}\n  KKT: primal {:.1e}, dual {:.1e}, complementarity {:.1e}\n",
+            "{}: {:?} after {} iterations ({} QP iterations, {:.3} s)\n  objective = {:.10}\n  {transcription}, final time = {:.6}\n  KKT: primal {:.1e}, dual {:.1e}, complementarity {:.1e}\n",
             self.problem,
             self.status,
             self.iterations,
             self.qp_iterations,
             self.solve_seconds,
             self.objective,
-            self.method.short(),
-            self.intervals,
             self.final_time,
             self.kkt.primal,
             self.kkt.dual,

@@ -13,6 +13,9 @@
 //!   `x_m − (x_k + x_{k+1})/2 − h/8 (F_k − F_{k+1}) = 0` and
 //!   `x_{k+1} − x_k − h/6 (F_k + 4 F_m + F_{k+1}) = 0`; cost by Simpson's rule; states cubic
 //!   Hermite, controls quadratic.
+//!
+//! Beside it, [`spline`] transcribes a second-order problem with B-spline positions and
+//! constraints at a few points (the lifting paper's own formulation).
 
 use crate::Scalar;
 use crate::derivatives::{self, LocalFunction, LocalPattern};
@@ -21,6 +24,8 @@ use crate::problem::{
     DefinitionError, Endpoints, Horizon, KINDS, Problem, Var, check_declarations,
 };
 use serde::{Deserialize, Serialize};
+
+pub mod spline;
 
 /// A collocation method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

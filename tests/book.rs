@@ -312,11 +312,22 @@ fn lifting_errors_are_the_programs_output() {
         params.push_str(&format!("$ cat {file}\n{text}"));
         params.push_str(&transcript(&dir, &["solve", "lifting", "--params", file]));
     }
-    let variant = transcript(&dir, &["solve", "lifting", "--variant", "paper"]);
+    let mut variants = transcript(&dir, &["solve", "lifting", "--variant", "nonsense"]);
+    variants.push_str(&transcript(
+        &dir,
+        &[
+            "solve",
+            "lifting",
+            "--variant",
+            "paper",
+            "--intervals",
+            "20",
+        ],
+    ));
     std::fs::remove_dir_all(&dir).unwrap();
     for (file, now) in [
         ("params-errors.txt", params),
-        ("variant-paper.txt", variant),
+        ("variant-errors.txt", variants),
     ] {
         let path = book_src().join("generated").join(file);
         let committed = std::fs::read_to_string(&path).unwrap_or_default();

@@ -262,8 +262,8 @@ fn bad_command_lines() {
         ),
         (
             "unknown lifting variant",
-            vec!["solve", "lifting", "--variant", "paper", "--out", out],
-            "problem 'lifting' has no variant 'paper' (only 'collocation' exists; the paper variant is not implemented yet)".into(),
+            vec!["solve", "lifting", "--variant", "nonsense", "--out", out],
+            "problem 'lifting' has no variant 'nonsense'; its variants are 'collocation' (direct collocation, spec §4; the default), 'paper' (the paper's B-splines with constraints at 10 points, spec §6)".into(),
         ),
         (
             "output directory under a file",

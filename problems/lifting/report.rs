@@ -6,6 +6,10 @@
 //!   errors, the elevating constraint, the bounds and the two objective terms.
 //! * [`summary_text`] prints it with the spec's pass conditions marked PASS or FAIL.
 //! * [`extend`] adds the figures of the paper (Figs. 6–9) and the summary to a run.
+//!
+//! The paper variant (`super::paper`) goes through the same functions: its solution's
+//! `time` is its 10 points and, between them, [`sample`] gives its splines' motion and the
+//! torques that motion needs.
 
 use super::{Lifting, LiftingParams, SEGMENTS, WRIST};
 use crate::multibody::LoadModel;
@@ -172,12 +176,59 @@ fn min_max(vals: impl Iterator<Item = f64>) -> (f64, f64) {
         })
 }
 
+/// States and controls at `t` as the figures and the fine grid see them: the solution's
+/// interpolation, except that a spline solution (the paper variant), whose torques are
+/// variables only at its points, gets between them the torques its motion needs,
+/// ID(q, q̇, q̈) of the splines.
+pub fn sample(problem: &Lifting, sol: &Solution, t: f64) -> (Vec<f64>, Vec<f64>) {
+    let (x, mut u) = sol.sample(t);
+    if sol.spline.is_some() {
+        let tau = problem.chain.inverse_dynamics(&x[..5], &x[5..10], &u[..5]);
+        u[5..10].copy_from_slice(&tau);
+    }
+    (x, u)
+}
+
+/// The smallest exact box clearance of the body in posture `q` (at time `t`), on
+/// [`FINE_COLLISION_SAMPLES`] points per segment.
+pub fn min_clearance(problem: &Lifting, q: &[f64], t: f64) -> Clearance {
+    let chain = &problem.chain;
+    let rect = box_rect(&problem.params, chain.point(q, WRIST, 0.0));
+    let frames = chain.frames(q);
+    let mut clearance = Clearance {
+        min: f64::INFINITY,
+        segment: "",
+        fraction: 0.0,
+        time: t,
+    };
+    for (name, frame, from, to) in collision_segments() {
+        let f = frames[frame];
+        let (s, co) = f.phi.sin_cos();
+        for i in 0..FINE_COLLISION_SAMPLES {
+            let fr = i as f64 / (FINE_COLLISION_SAMPLES - 1) as f64;
+            let off = from + fr * (to - from);
+            let p = [f.origin[0] + off * co, f.origin[1] + off * s];
+            let d = rect_signed_distance(p, rect);
+            if d < clearance.min {
+                clearance = Clearance {
+                    min: d,
+                    segment: name,
+                    fraction: fr,
+                    time: t,
+                };
+            }
+        }
+    }
+    clearance
+}
+
 fn split(x: &[f64], u: &[f64]) -> ([f64; 5], [f64; 5], [f64; 5], [f64; 5]) {
     let a = |s: &[f64]| -> [f64; 5] { s.try_into().expect("five joints") };
     (a(&x[..5]), a(&x[5..10]), a(&u[..5]), a(&u[5..10]))
 }
 
-/// Evaluates `sol` on `samples` evenly spaced instants and at its collocation points.
+/// Evaluates `sol` on `samples` evenly spaced instants (with [`sample`]) and at its
+/// collocation points (for a spline solution: the points where it was imposed).
 pub fn balance(problem: &Lifting, sol: &Solution, samples: usize) -> Balance {
     let chain = &problem.chain;
     let params = &problem.params;
@@ -188,7 +239,7 @@ pub fn balance(problem: &Lifting, sol: &Solution, samples: usize) -> Balance {
         .collect();
     let (mut tma, mut tma_box, mut cop) = (Vec::new(), Vec::new(), Vec::new());
     for &t in &time {
-        let (x, u) = sol.sample(t);
+        let (x, u) = sample(problem, sol, t);
         let (q, qd, qdd, tau) = split(&x, &u);
         let (a, b, c) = cop_and_tma(problem, &q, &qd, &qdd, &tau);
         tma.push(a);
@@ -223,25 +274,9 @@ pub fn balance(problem: &Lifting, sol: &Solution, samples: usize) -> Balance {
                 torque_bound_violation.max(tau[k].abs() - params.torque_max[k]);
         }
         min_wrist_vy = min_wrist_vy.min(chain.point_velocity(&q, &qd, WRIST, 0.0)[1]);
-        let rect = box_rect(params, chain.point(&q, WRIST, 0.0));
-        let frames = chain.frames(&q);
-        for (name, frame, from, to) in collision_segments() {
-            let f = frames[frame];
-            let (s, co) = f.phi.sin_cos();
-            for i in 0..FINE_COLLISION_SAMPLES {
-                let fr = i as f64 / (FINE_COLLISION_SAMPLES - 1) as f64;
-                let off = from + fr * (to - from);
-                let p = [f.origin[0] + off * co, f.origin[1] + off * s];
-                let d = rect_signed_distance(p, rect);
-                if d < clearance.min {
-                    clearance = Clearance {
-                        min: d,
-                        segment: name,
-                        fraction: fr,
-                        time: t,
-                    };
-                }
-            }
+        let c = min_clearance(problem, &q, t);
+        if c.min < clearance.min {
+            clearance = c;
         }
     }
     let wrist_err = |j: usize, target: [f64; 2]| {
@@ -389,12 +424,12 @@ const TORQUE_LABELS: [&str; 5] = ["τ1 ankle", "τ2 knee", "τ3 hip", "τ4 shoul
 type Sample = (Vec<f64>, Vec<f64>);
 
 /// A fine time grid and the interpolated states and controls on it.
-fn fine(sol: &Solution, n: usize) -> (Vec<f64>, Vec<Sample>) {
+fn fine(problem: &Lifting, sol: &Solution, n: usize) -> (Vec<f64>, Vec<Sample>) {
     let (t0, tf) = (sol.time[0], *sol.time.last().expect("non-empty grid"));
     let ts: Vec<f64> = (0..n)
         .map(|k| t0 + (tf - t0) * k as f64 / (n - 1) as f64)
         .collect();
-    let xs = ts.iter().map(|&t| sol.sample(t)).collect();
+    let xs = ts.iter().map(|&t| sample(problem, sol, t)).collect();
     (ts, xs)
 }
 
@@ -402,7 +437,7 @@ fn fine(sol: &Solution, n: usize) -> (Vec<f64>, Vec<Sample>) {
 /// dashed, and all five together.
 pub fn joint_angles_svg(problem: &Lifting, sol: &Solution) -> Result<String, String> {
     let p = &problem.params;
-    let (ts, xs) = fine(sol, 401);
+    let (ts, xs) = fine(problem, sol, 401);
     let (t0, tf) = (ts[0], ts[ts.len() - 1]);
     let deg = |j: usize| -> Vec<f64> { xs.iter().map(|(x, _)| x[j].to_degrees()).collect() };
     let mut panels: Vec<Panel> = (0..5)
@@ -431,19 +466,33 @@ pub fn joint_angles_svg(problem: &Lifting, sol: &Solution) -> Result<String, Str
 /// Fig. 8: joint torques in N·m with the ± torque limits dashed.
 pub fn joint_torques_svg(problem: &Lifting, sol: &Solution) -> Result<String, String> {
     let p = &problem.params;
-    let (ts, xs) = fine(sol, 401);
+    let (ts, xs) = fine(problem, sol, 401);
     let (t0, tf) = (ts[0], ts[ts.len() - 1]);
     let torque = |j: usize| -> Vec<f64> { xs.iter().map(|(_, u)| u[5 + j]).collect() };
+    // A spline solution's torques are variables at its points only: the curve is what its
+    // motion needs, ID(q, q̇, q̈), and the variables are drawn joined.
+    let spline = sol.spline.is_some();
     let mut panels: Vec<Panel> = (0..5)
-        .map(|j| Panel {
-            title: format!("{} (limits dashed)", TORQUE_LABELS[j]),
-            x_label: "t (s)".into(),
-            y_label: "torque (N m)".into(),
-            series: vec![
-                Series::line("", ts.clone(), torque(j)),
+        .map(|j| {
+            let mut series = vec![
+                Series::line(
+                    if spline { "ID(q, q̇, q̈)" } else { "" },
+                    ts.clone(),
+                    torque(j),
+                ),
                 Series::level("", t0, tf, -p.torque_max[j]),
                 Series::level("", t0, tf, p.torque_max[j]),
-            ],
+            ];
+            if spline {
+                let at_points = sol.controls.iter().map(|u| u[5 + j]).collect();
+                series.push(Series::line("τ at the points", sol.time.clone(), at_points));
+            }
+            Panel {
+                title: format!("{} (limits dashed)", TORQUE_LABELS[j]),
+                x_label: "t (s)".into(),
+                y_label: "torque (N m)".into(),
+                series,
+            }
         })
         .collect();
     panels.push(Panel {
@@ -454,6 +503,20 @@ pub fn joint_torques_svg(problem: &Lifting, sol: &Solution) -> Result<String, St
             .map(|j| Series::line(TORQUE_LABELS[j], ts.clone(), torque(j)))
             .collect(),
     });
+    if spline {
+        // The paper's objective drives τ1 to zero at the points: what it does between them
+        // is too small to see against the limits.
+        let at_points = sol.controls.iter().map(|u| u[5]).collect();
+        panels.push(Panel {
+            title: "τ1 ankle, zoomed".into(),
+            x_label: "t (s)".into(),
+            y_label: "torque (N m)".into(),
+            series: vec![
+                Series::line("ID(q, q̇, q̈)", ts.clone(), torque(0)),
+                Series::line("τ at the points", sol.time.clone(), at_points),
+            ],
+        });
+    }
     panels_svg(&panels, 3)
 }
 
@@ -652,7 +715,7 @@ pub fn stick_figure_svg(problem: &Lifting, sol: &Solution) -> Result<String, Str
             posture(problem, &sol.sample(t).0[..5], t)
         })
         .collect();
-    let wrist_path: Vec<(f64, f64)> = fine(sol, 241)
+    let wrist_path: Vec<(f64, f64)> = fine(problem, sol, 241)
         .1
         .iter()
         .map(|(x, _)| {
