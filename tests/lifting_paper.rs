@@ -367,6 +367,17 @@ fn command_line_writes_the_outputs_of_the_default_variant() {
     for j in 0..10 {
         assert!((a[j] - b[j]).abs() < 1e-9, "the same solution read back");
     }
+    // A spline that does not fit its knots is refused when read back.
+    let text = std::fs::read_to_string(res.join("solution.json")).unwrap();
+    let mut json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["spline"]["coefficients"][2] = serde_json::json!([1.0, 2.0]);
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, json.to_string()).unwrap();
+    let err = Solution::read(&bad).err().expect("refused").to_string();
+    assert!(
+        err.ends_with("its 'spline' does not fit its knots, states and controls"),
+        "{err}"
+    );
     let show = predyn(&["show", res.to_str().unwrap()], &dir);
     let shown = String::from_utf8_lossy(&show.stdout);
     assert!(show.status.success());
