@@ -373,7 +373,7 @@ fn command_line_writes_the_outputs_of_the_default_variant() {
     json["spline"]["coefficients"][2] = serde_json::json!([1.0, 2.0]);
     let bad = dir.join("bad.json");
     std::fs::write(&bad, json.to_string()).unwrap();
-    let err = Solution::read(&bad).err().expect("refused").to_string();
+    let err = Solution::read(&bad).expect_err("refused").to_string();
     assert!(
         err.ends_with("its 'spline' does not fit its knots, states and controls"),
         "{err}"

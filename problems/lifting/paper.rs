@@ -501,14 +501,14 @@ pub fn summary_text(
             10..rows.len(),
         ),
     ] {
-        let first = range.start == 0;
-        out.push(match first {
-            true => format!(
+        out.push(if range.start == 0 {
+            format!(
                 "{}{}  {right}",
                 pad(&title, width + 2),
                 pad("paper variant", col)
-            ),
-            false => title,
+            )
+        } else {
+            title
         });
         for r in &rows[range] {
             out.push(format!("  {}{}  {}", pad(&r.0, width), pad(&r.1, col), r.2));
@@ -525,7 +525,8 @@ pub fn summary_text(
 }
 
 /// Where `predyn solve lifting` writes the default variant's solution (from the working
-/// directory), which the paper variant's summary compares with when it is there.
+/// directory), which the paper variant's summary compares with when it is there (it cannot
+/// tell which parameter file that solve had: it checks it with the paper run's).
 pub const COLLOCATION_DIR: &str = "out/lifting";
 
 /// `predyn solve lifting --variant paper`: `--params` applies except `box_load` (always the
