@@ -35,7 +35,7 @@
 //! at those points only, Σ τ1(t_i)² minimised, the box's weight only (eq. 12), no rest
 //! conditions, the elevating constraint as y_w(t_i) ≥ y_w(t_{i−1}), no regulariser. It is
 //! solved by the spline transcription (`crate::transcription::spline`): from the spec's
-//! posture in 24 iterations, to Σ τ1(t_i)² ≈ 1e-32. It is reported by the same figures and
+//! posture in 36 iterations, to Σ τ1(t_i)² ≈ 1e-28. It is reported by the same figures and
 //! a summary that puts what it imposes, at its points, beside what its motion does between
 //! them — not at rest at its ends, and, from other guesses (the optimum is not unique),
 //! with ankle torques up to 20 N·m and TMA behind the heel.

@@ -12,7 +12,7 @@
 use crate::problems;
 use crate::run::{RunError, SolveOptions};
 use crate::solution::Solution;
-use crate::sqp::SqpSettings;
+use crate::sqp::{SqpSettings, SqpStatus};
 use crate::transcription::Method;
 
 /// One comparison of a solve with a known value.
@@ -180,7 +180,7 @@ pub fn reference_table() -> String {
         let reference = format!("{} = {}", rf.quantity, rf.value);
         let row = match &solved[idx].1 {
             Ok(s) => {
-                let status = if s.status.is_success() {
+                let status = if s.status == SqpStatus::Converged {
                     String::new()
                 } else {
                     format!(" ({:?})", s.status)

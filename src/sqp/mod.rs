@@ -429,7 +429,7 @@ impl<'a> Sqp<'a> {
         let mut trust = self.set.initial_trust_box.min(self.set.trust_box);
         let mut history = Vec::new();
         let mut qp_total = 0usize;
-        let status;
+        let mut status;
         let mut message = String::new();
         let mut last_alpha = 0.0;
         let mut last_dmax = 0.0;
@@ -865,6 +865,20 @@ impl<'a> Sqp<'a> {
                 b.iter
             );
             (xs, c, objective, lam, z, kkt) = (b.xs, b.c, b.f, b.lam, b.z, b.kkt);
+        }
+        // No further progress, but what is returned meets the looser tolerance (as IPOPT's
+        // "solved to acceptable level").
+        if matches!(
+            status,
+            SqpStatus::IterationLimit | SqpStatus::NumericalFailure
+        ) && kkt.max() <= self.set.acceptable_tol
+        {
+            message = format!(
+                "{message}; the KKT residuals ({:.1e}) meet the acceptable tolerance {:.0e}",
+                kkt.max(),
+                self.set.acceptable_tol
+            );
+            status = SqpStatus::Acceptable;
         }
         let violations = if kkt.primal > self.set.tol {
             self.violations(&c)
