@@ -53,8 +53,8 @@
 //! 1255.0586: from the same guess, the SQP's path and IPOPT's (~700 iterations) end in
 //! different basins. Since the SQP polishes its subproblems on their active set, the
 //! mesh-converged references are reached (trapezoidal N = 400 and Hermite–Simpson N = 200,
-//! to 3e-13), but the default trapezoidal N = 100 still heads for 1254.6135 and ends
-//! NumericalFailure there, so the test stays ignored. Proposed: a tf scale from the problem
+//! to 3e-13, ending `Acceptable`), but the default trapezoidal N = 100 still heads for
+//! 1254.6135 and ends there (`Acceptable` after 200 iterations), so the test stays ignored. Proposed: a tf scale from the problem
 //! rather than from the guess.
 
 use crate::run::{self, RunError, SolveOptions};
