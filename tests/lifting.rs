@@ -103,7 +103,7 @@ fn warm_start_puts_the_wrist_on_its_targets_within_the_joint_ranges() {
 }
 
 #[test]
-#[ignore = "the SQP does not converge on the lifting problem yet: at HS N = 50 it stops at the iteration limit with J = 0.517085 (reference 0.515239), primal 6e-6, dual 4e-6, still decreasing; the reduced Hessian on the active face has eigenvalues of ±1e-7 (elbow modes) against 1e2, which clamped subproblems resolve only at first order and Clarabel's tolerances not at all"]
+#[ignore = "the SQP does not converge on the lifting problem yet: at HS N = 50 it stops at the iteration limit with J = 0.517234 (reference 0.515239), primal and dual 1e-4, still decreasing; the reduced Hessian on the active face has eigenvalues of ±1e-7 (elbow modes) against 1e2, which clamped subproblems resolve only at first order and Clarabel's tolerances not at all"]
 fn solved_lift_meets_the_spec() {
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_predyn"))
         .args(["solve", "lifting", "--quiet", "--out"])

@@ -20,6 +20,10 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
+/// Clarabel's default static regularisation, and the most it is raised to.
+pub const STATIC_REG: f64 = 1e-8;
+pub const STATIC_REG_MAX: f64 = 1e-6;
+
 /// Compressed-column layout of a set of `(row, col)` entries, with the position of each entry.
 #[derive(Clone, Debug)]
 pub struct Pattern {
@@ -133,6 +137,10 @@ pub struct ElasticQp {
     solver: Option<DefaultSolver<f64>>,
     /// Use faer rather than QDLDL for Clarabel's KKT systems.
     pub faer: bool,
+    /// Clarabel's static regularisation of its KKT matrix. Iterative refinement removes its
+    /// effect on the answer, unlike a proximal term on H, so it is the first thing to raise
+    /// when a subproblem fails.
+    pub static_reg: f64,
     pvals: Vec<f64>,
     avals: Vec<f64>,
 }
@@ -202,6 +210,7 @@ impl ElasticQp {
             m_a,
             solver: None,
             faer: false,
+            static_reg: STATIC_REG,
             pvals: Vec::new(),
             avals: Vec::new(),
         }
@@ -222,6 +231,7 @@ impl ElasticQp {
             .tol_feas(tol)
             .tol_ktratio(tol.max(1e-8))
             .max_iter(200)
+            .static_regularization_constant(self.static_reg)
             .direct_solve_method(if self.faer { "faer" } else { "qdldl" }.to_string())
             .build()
             .expect("valid Clarabel settings")

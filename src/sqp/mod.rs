@@ -669,6 +669,26 @@ impl<'a> Sqp<'a> {
                     polished = true;
                 }
             }
+            if std::env::var("PREDYN_DEBUG").is_ok() {
+                let gd: f64 = g.iter().zip(&s.d).map(|(a, b)| a * b).sum();
+                let mut hd = vec![0.0; self.n];
+                let hp = self.convex.without_augmentation(&h);
+                for (&(a, b), v) in self.convex.entries.iter().zip(&hp) {
+                    hd[a] += v * s.d[b];
+                    if a != b {
+                        hd[b] += v * s.d[a];
+                    }
+                }
+                let dhd: f64 = hd.iter().zip(&s.d).map(|(a, b)| a * b).sum();
+                let dd: f64 = s.d.iter().map(|v| v * v).sum();
+                eprintln!(
+                    "DBG it {iter} {:?} {:?} polished {polished} gd {gd:.3e} dHd {dhd:.3e} |d|2 {:.3e} curv {:.3e} delta {delta:.1e}",
+                    convexity,
+                    s.status,
+                    dd.sqrt(),
+                    dhd / dd
+                );
+            }
             let dmax = s.d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let box_active = dmax >= 0.99 * trust;
             if kkt.primal > self.set.tol && viol0 - slack <= 1e-6 * viol0 && !box_active {
@@ -923,8 +943,6 @@ impl<'a> Sqp<'a> {
         qp_total: &mut usize,
         observer: &mut dyn Observer,
     ) -> Option<QpSolution> {
-        // Retry ladder: the same data on a fresh solver (new equilibration), then growing
-        // proximal regularisation of the Hessian.
         for attempt in 0..5 {
             match self.qp.solve(&a.data(rho, *delta)) {
                 Ok(s) if matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved) => {
@@ -942,9 +960,17 @@ impl<'a> Sqp<'a> {
                 }
                 Err(e) => observer.warn(&format!("QP subproblem rejected: {e}; retrying")),
             }
+            // A fresh solver (new equilibration) with more static regularisation, which
+            // iterative refinement keeps out of the answer (it stays raised for the rest of
+            // the solve); at its limit, a tenfold proximal term δ on H. The next call starts
+            // δ a tenth below what worked: growing it by more than the decay would ratchet it
+            // up over the iterations, and a δ far above the curvature of a flat direction
+            // (lifting: 1e-7, where δ had reached 1e-5) stops the steps along it.
             self.qp.reset();
-            if attempt > 0 {
-                *delta = if *delta == 0.0 { 1e-8 } else { *delta * 100.0 };
+            if self.qp.static_reg < crate::qp::STATIC_REG_MAX {
+                self.qp.static_reg *= 10.0;
+            } else {
+                *delta = if *delta < 1e-9 { 1e-9 } else { *delta * 10.0 };
             }
         }
         None
