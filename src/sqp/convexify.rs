@@ -3,9 +3,8 @@
 //!
 //! First choice, exact: `H + μ J_Eᵀ W J_E` over the equality rows `E` (`W` weighs each row by
 //! its inverse squared size), with the linear term `μ J_Eᵀ W (c_E − target)` added to the
-//! gradient. On the linearised feasible set this adds a
-//! constant to the QP objective, so the step and multipliers are those of the exact-Hessian
-//! SQP; and when H is positive definite on the null space of `J_E` (second-order sufficiency)
+//! gradient. On the linearised feasible set this adds a constant to the QP objective, so the
+//! step and multipliers are those of the exact-Hessian SQP; and when H is positive definite on the null space of `J_E` (second-order sufficiency)
 //! a large enough μ makes the whole matrix positive definite (Finsler's lemma). A sparse
 //! Cholesky factorisation by faer, with its symbolic analysis done once, checks that.
 //!

@@ -498,12 +498,9 @@ impl<'a> Sqp<'a> {
                 break;
             }
             if iter >= self.set.max_iter {
-                status = if kkt.max() <= self.set.acceptable_tol {
-                    SqpStatus::Acceptable
-                } else {
-                    message = "iteration limit reached: try a better initial guess, a coarser mesh first, or check the scaling of the variables".into();
-                    SqpStatus::IterationLimit
-                };
+                // (Ends `Acceptable` below if the iterate returned is within acceptable_tol.)
+                message = "iteration limit reached: try a better initial guess, a coarser mesh first, or check the scaling of the variables".into();
+                status = SqpStatus::IterationLimit;
                 break;
             }
             iter += 1;
@@ -668,26 +665,6 @@ impl<'a> Sqp<'a> {
                     s = ps;
                     polished = true;
                 }
-            }
-            if std::env::var("PREDYN_DEBUG").is_ok() {
-                let gd: f64 = g.iter().zip(&s.d).map(|(a, b)| a * b).sum();
-                let mut hd = vec![0.0; self.n];
-                let hp = self.convex.without_augmentation(&h);
-                for (&(a, b), v) in self.convex.entries.iter().zip(&hp) {
-                    hd[a] += v * s.d[b];
-                    if a != b {
-                        hd[b] += v * s.d[a];
-                    }
-                }
-                let dhd: f64 = hd.iter().zip(&s.d).map(|(a, b)| a * b).sum();
-                let dd: f64 = s.d.iter().map(|v| v * v).sum();
-                eprintln!(
-                    "DBG it {iter} {:?} {:?} polished {polished} gd {gd:.3e} dHd {dhd:.3e} |d|2 {:.3e} curv {:.3e} delta {delta:.1e}",
-                    convexity,
-                    s.status,
-                    dd.sqrt(),
-                    dhd / dd
-                );
             }
             let dmax = s.d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let box_active = dmax >= 0.99 * trust;
