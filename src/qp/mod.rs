@@ -20,9 +20,10 @@ use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-/// Clarabel's default static regularisation, and the most it is raised to.
-pub const STATIC_REG: f64 = 1e-8;
-pub const STATIC_REG_MAX: f64 = 1e-6;
+/// Clarabel's default static regularisation, and the most [`ElasticQp::regularise_more`]
+/// raises it to.
+const STATIC_REG: f64 = 1e-8;
+const STATIC_REG_MAX: f64 = 1e-6;
 
 /// Compressed-column layout of a set of `(row, col)` entries, with the position of each entry.
 #[derive(Clone, Debug)]
@@ -137,10 +138,8 @@ pub struct ElasticQp {
     solver: Option<DefaultSolver<f64>>,
     /// Use faer rather than QDLDL for Clarabel's KKT systems.
     pub faer: bool,
-    /// Clarabel's static regularisation of its KKT matrix. Iterative refinement removes its
-    /// effect on the answer, unlike a proximal term on H, so it is the first thing to raise
-    /// when a subproblem fails.
-    pub static_reg: f64,
+    /// Clarabel's static regularisation of its KKT matrix.
+    static_reg: f64,
     pvals: Vec<f64>,
     avals: Vec<f64>,
 }
@@ -214,6 +213,19 @@ impl ElasticQp {
             pvals: Vec::new(),
             avals: Vec::new(),
         }
+    }
+
+    /// After a failed subproblem: a fresh solver with ten times more static regularisation,
+    /// for this and every later subproblem. Iterative refinement keeps it out of the answer,
+    /// unlike a proximal term on H, so it is the first thing to raise. `false` when it is
+    /// at its limit already (the solver is reset all the same).
+    pub fn regularise_more(&mut self) -> bool {
+        self.reset();
+        let more = self.static_reg < STATIC_REG_MAX;
+        if more {
+            self.static_reg *= 10.0;
+        }
+        more
     }
 
     /// Forgets the Clarabel solver so that the next solve sets it up afresh.

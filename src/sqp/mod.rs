@@ -937,16 +937,12 @@ impl<'a> Sqp<'a> {
                 }
                 Err(e) => observer.warn(&format!("QP subproblem rejected: {e}; retrying")),
             }
-            // A fresh solver (new equilibration) with more static regularisation, which
-            // iterative refinement keeps out of the answer (it stays raised for the rest of
-            // the solve); at its limit, a tenfold proximal term δ on H. The next call starts
+            // A fresh solver with more static regularisation; at its limit, a tenfold
+            // proximal term δ on H. The next call starts
             // δ a tenth below what worked: growing it by more than the decay would ratchet it
             // up over the iterations, and a δ far above the curvature of a flat direction
             // (lifting: 1e-7, where δ had reached 1e-5) stops the steps along it.
-            self.qp.reset();
-            if self.qp.static_reg < crate::qp::STATIC_REG_MAX {
-                self.qp.static_reg *= 10.0;
-            } else {
+            if !self.qp.regularise_more() {
                 *delta = if *delta < 1e-9 { 1e-9 } else { *delta * 10.0 };
             }
         }
