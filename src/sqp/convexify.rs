@@ -45,6 +45,9 @@ pub enum Convexity {
     /// Exact Hessian (augmented with weight μ) that the Cholesky test could not confirm
     /// convex; kept only if the subproblem solves and its step descends.
     Unverified(f64),
+    /// Exact Hessian shifted by δ, used only on the face of a clamped subproblem's solution
+    /// ([`Convexifier::face`]).
+    Face(f64),
 }
 
 /// Builds the subproblem Hessian values; its entry list is the QP's P pattern.
@@ -57,6 +60,8 @@ pub struct Convexifier {
     check: Pattern,
     symbolic: Option<SymbolicLlt<usize>>,
     mu: f64,
+    /// The δ of the last [`Convexifier::face`].
+    face_delta: f64,
     /// Weight of each row in the augmented term of the last [`Convexifier::values`].
     pub weight: Vec<f64>,
 }
@@ -110,6 +115,7 @@ impl Convexifier {
             check,
             symbolic,
             mu: 1.0,
+            face_delta: 0.0,
             weight: vec![0.0; m],
         }
     }
@@ -218,6 +224,67 @@ impl Convexifier {
             }
         }
         (v, Convexity::Unverified(mu0))
+    }
+
+    /// Exact Hessian values for the P entries, shifted by the smallest `δ` of a ladder
+    /// (0, then 1e-8 up to `max_delta` by tens) for which it is positive definite on the null
+    /// space of the face: the rows in `face` and the variables in `held`. Finsler's lemma
+    /// again: that holds when `H + δI + μ J_Fᵀ W J_F` is positive definite for a large
+    /// enough μ, which a Cholesky factorisation checks. `None` if no δ of the ladder works.
+    #[allow(clippy::too_many_arguments)]
+    pub fn face(
+        &mut self,
+        elements: &[Vec<usize>],
+        hess: &[Vec<f64>],
+        sx: &[f64],
+        jv: &[f64],
+        face: &[bool],
+        held: &[bool],
+        prox: f64,
+        max_delta: f64,
+    ) -> Option<(Vec<f64>, f64)> {
+        let exact = element_values(elements, hess, sx, None);
+        let n_jtj = self.entries.len() - self.n_elem - self.n;
+        let mut jtj = vec![0.0; n_jtj + self.n];
+        for (j, &a) in held.iter().enumerate() {
+            if a {
+                jtj[n_jtj + j] = 1.0;
+            }
+        }
+        for r in self.rows.iter().filter(|r| face[r.row]) {
+            let mut slot = vec![0.0; r.cols.len()];
+            for &(k, sl) in &r.entries {
+                slot[sl] += jv[k];
+            }
+            let size = slot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let w = if size > 0.0 { 1.0 / (size * size) } else { 0.0 };
+            for &(a, b, e) in &r.pairs {
+                jtj[e - self.n_elem] += w * slot[a] * slot[b];
+            }
+        }
+        let mut deltas = vec![0.0];
+        let mut d = (self.face_delta / 10.0).max(1e-8);
+        while d <= max_delta {
+            deltas.push(d);
+            d *= 10.0;
+        }
+        for &delta in &deltas {
+            for mu in [1e2, 1e4, 1e6] {
+                let mut v = exact.clone();
+                v.extend(jtj.iter().map(|x| mu * x));
+                let nd = v.len() - self.n;
+                v[nd..].iter_mut().for_each(|x| *x += delta);
+                if self.is_positive_definite(&v, prox) {
+                    self.face_delta = delta;
+                    let mut out = exact;
+                    out.extend(std::iter::repeat_n(0.0, n_jtj));
+                    out.extend(std::iter::repeat_n(delta, self.n));
+                    return Some((out, delta));
+                }
+            }
+        }
+        self.face_delta = max_delta;
+        None
     }
 
     /// `vals` without `μ J_Eᵀ J_E`: on the face of the equality rows that term and its

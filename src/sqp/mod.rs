@@ -145,6 +145,9 @@ const STALL_REDUCTION: f64 = 0.05;
 /// Only a large violation (scaled) can count as stalled: a slowly converging feasible solve
 /// (the hang glider from its far-off final time) crawls through small ones.
 const STALL_VIOLATION: f64 = 1e-2;
+/// Largest shift δ (scaled) that may make the exact Hessian positive definite on a
+/// subproblem's face; beyond it, the step of the clamped Hessian stands.
+const FACE_MAX_SHIFT: f64 = 1e-2;
 
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
@@ -453,7 +456,9 @@ impl<'a> Sqp<'a> {
                 step_norm: last_dmax,
                 exact_hessian: matches!(
                     last_convexity,
-                    convexify::Convexity::Exact(_) | convexify::Convexity::Unverified(_)
+                    convexify::Convexity::Exact(_)
+                        | convexify::Convexity::Unverified(_)
+                        | convexify::Convexity::Face(_)
                 ),
                 trust_box: trust,
                 qp_iterations: last_qp_iters,
@@ -664,6 +669,43 @@ impl<'a> Sqp<'a> {
                 if let Some(ps) = self.qp.polish(&face.data(rho, prox), &s) {
                     s = ps;
                     polished = true;
+                }
+            }
+            // The clamped Hessian's steps converge only linearly (lifting crawls at ~1e-5 in
+            // J per iteration). On the face this subproblem found, the exact Hessian gives
+            // the Newton step wherever it is positive definite on that face, perhaps after
+            // a small shift δ; the step is kept if it solves the exact subproblem on that
+            // face: multipliers of the right signs, everything else feasible.
+            if convexity == convexify::Convexity::Clamped {
+                let ymax = s
+                    .lambda
+                    .iter()
+                    .chain(&s.z)
+                    .fold(0.0_f64, |a, v| a.max(v.abs()));
+                let face: Vec<bool> = (0..self.m)
+                    .map(|i| cl[i] == cu[i] || s.lambda[i].abs() > 1e-8 * ymax)
+                    .collect();
+                let held: Vec<bool> = s.z.iter().map(|v| v.abs() > 1e-8 * ymax).collect();
+                if let Some((h_face, shift)) = self.convex.face(
+                    &self.nlp.structure().elements,
+                    &p.d.hess,
+                    &self.sc.sx,
+                    &jv,
+                    &face,
+                    &held,
+                    prox,
+                    FACE_MAX_SHIFT,
+                ) {
+                    let args = QpArgs {
+                        h: &h_face,
+                        g: &g,
+                        ..qp_args
+                    };
+                    if let Some(fs) = self.qp.polish(&args.data(rho, prox), &s) {
+                        s = fs;
+                        polished = true;
+                        last_convexity = convexify::Convexity::Face(shift);
+                    }
                 }
             }
             let dmax = s.d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
