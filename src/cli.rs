@@ -52,7 +52,7 @@ pub enum Command {
         #[arg(long, default_value_t = 1e-8)]
         tol: f64,
         /// Maximum SQP iterations.
-        #[arg(long, default_value_t = 200)]
+        #[arg(long, default_value_t = SqpSettings::default().max_iter)]
         max_iter: usize,
         /// No iteration log.
         #[arg(long)]

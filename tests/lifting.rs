@@ -1,11 +1,16 @@
-//! The lifting problem: its parameter file, its model and its warm start. The spec's pass
-//! conditions for the solved lift are asserted in `solved_lift_meets_the_spec`, which is
-//! ignored while the SQP does not yet converge on this problem (see its reason).
+//! The lifting problem: its parameter file, its warm start, the spec's pass conditions for
+//! the solved lift (HS, N = 50), a snapshot of it, and the objective's mesh convergence
+//! (N = 25, 50, 100) against the independent values.
 
-use predyn::Problem;
-use predyn::problems::lifting::{Lifting, LiftingParams, WRIST};
-use predyn::run::{RunError, read_params};
+mod common;
+
+use predyn::problems::lifting::{Lifting, LiftingParams, WRIST, report};
+use predyn::run::{self, RunError, read_params};
+use predyn::solution::Solution;
+use predyn::sqp::SqpStatus;
+use predyn::{Method, Problem};
 use std::path::PathBuf;
+use std::sync::OnceLock;
 
 fn write(name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("predyn-lifting-{}", std::process::id()));
@@ -102,18 +107,124 @@ fn warm_start_puts_the_wrist_on_its_targets_within_the_joint_ranges() {
     }
 }
 
+/// The independent CasADi + IPOPT values of spec §5 (Hermite–Simpson, from the spec's guess).
+const REFERENCE: [(usize, f64); 2] = [(50, 0.515239), (100, 0.515854)];
+
+fn solve(intervals: usize) -> (Lifting, Solution) {
+    let lift = Lifting::new(LiftingParams::default());
+    let run = run::solve(
+        &lift,
+        &common::quiet_options(Method::HermiteSimpson, intervals),
+    )
+    .expect("the lifting problem runs");
+    (lift, run.solution)
+}
+
+/// The default problem at its default mesh (HS, N = 50), solved once for the tests below.
+fn solved() -> &'static (Lifting, Solution) {
+    static SOLVED: OnceLock<(Lifting, Solution)> = OnceLock::new();
+    SOLVED.get_or_init(|| solve(50))
+}
+
+/// Spec §5's pass conditions, each asserted, and the objective against the independent one.
 #[test]
-#[ignore = "the SQP does not converge on the lifting problem yet: at HS N = 50 it stops at the iteration limit with J = 0.517234 (reference 0.515239), primal and dual 1e-4, still decreasing; the reduced Hessian on the active face has eigenvalues of ±1e-7 (elbow modes) against 1e2, which clamped subproblems resolve only at first order and Clarabel's tolerances not at all"]
 fn solved_lift_meets_the_spec() {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_predyn"))
-        .args(["solve", "lifting", "--quiet", "--out"])
-        .arg(std::env::temp_dir().join("predyn-lifting-solve"))
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{text}");
-    assert!(!text.contains("[FAIL]"), "{text}");
-    assert!(text.contains("objective = 0.5152"), "{text}");
+    let (lift, sol) = solved();
+    let b = report::balance(lift, sol, 601);
+    let text = report::summary_text(&b, &lift.params);
+    let p = &lift.params;
+    assert_eq!(sol.status, SqpStatus::Converged, "{text}");
+    assert!(b.id_residual < 1e-6, "{text}");
+    assert!(
+        b.wrist_start_error < 1e-6 && b.wrist_end_error < 1e-6,
+        "{text}"
+    );
+    assert!(b.min_wrist_vy >= -1e-8, "{text}");
+    assert!(b.clearance.min > -1e-3, "{text}");
+    assert!(b.tma_range.0 >= p.heel && b.tma_range.1 <= p.toe, "{text}");
+    assert!(b.cop_undefined == 0, "{text}");
+    assert!(b.cop_range.0 >= p.heel && b.cop_range.1 <= p.toe, "{text}");
+    assert!(b.joint_bound_violation <= 1e-9, "{text}");
+    assert!(b.torque_bound_violation <= 1e-9, "{text}");
+    // "Perfectly balanced, then least normalised effort": the ankle term is all but zero.
+    assert!(b.ankle_term < 1e-6, "{text}");
+    // The same optimum as the independent implementation (to 2e-5 relative: see the
+    // mesh-convergence test for what is known of the difference).
+    let (_, reference) = REFERENCE[0];
+    let rel = (sol.objective - reference).abs() / reference;
+    assert!(
+        rel < 2e-5,
+        "J = {} vs {reference}: {rel:.1e}",
+        sol.objective
+    );
+}
+
+/// The rounded result of the default problem: status, objective, verdicts, balance ranges,
+/// and the joint angles (tenths of a degree) and torques (N·m) at five instants. Two
+/// converged solves that differ in their path can differ by 0.02° in the elbow (a direction
+/// of almost no curvature), so finer digits would fail on no real change.
+#[test]
+fn default_variant_snapshot() {
+    let (lift, sol) = solved();
+    let b = report::balance(lift, sol, 601);
+    let mm = |v: f64| format!("{:+}", (v * 1e3).round() + 0.0);
+    let mut text = format!(
+        "{:?}, J = {:.5}, ankle term below 1e-6: {}\n",
+        sol.status,
+        sol.objective,
+        b.ankle_term < 1e-6
+    );
+    text.push_str(&format!(
+        "TMA [{}, {}] mm, x_cop [{}, {}] mm, min clearance {} mm ({})\n",
+        mm(b.tma_range.0),
+        mm(b.tma_range.1),
+        mm(b.cop_range.0),
+        mm(b.cop_range.1),
+        mm(b.clearance.min),
+        b.clearance.segment
+    ));
+    for t in [0.0, 0.3, 0.6, 0.9, 1.2] {
+        let (x, u) = sol.sample(t);
+        let deg: Vec<String> = (0..5)
+            .map(|j| format!("{:.1}", (x[j].to_degrees() * 10.0).round() / 10.0 + 0.0))
+            .collect();
+        let tau: Vec<String> = (5..10).map(|j| format!("{}", u[j].round() + 0.0)).collect();
+        text.push_str(&format!(
+            "t = {t:.1} s: q = ({}) deg, tau = ({}) N·m\n",
+            deg.join(", "),
+            tau.join(", ")
+        ));
+    }
+    insta::assert_snapshot!(text);
+}
+
+/// Hermite–Simpson at N = 25, 50, 100 (spec §5: it converges towards J ≈ 0.5159 as N grows):
+/// every solve converges, the change in J shrinks, and N = 100 meets the independent value.
+#[test]
+fn objective_converges_with_the_mesh() {
+    let coarse = std::thread::spawn(|| solve(25).1);
+    let fine = solve(100).1;
+    let coarse = coarse.join().unwrap();
+    let (_, mid) = solved();
+    let j: Vec<f64> = [&coarse, mid, &fine].iter().map(|s| s.objective).collect();
+    println!(
+        "lifting, Hermite–Simpson: J(25) = {:.7}, J(50) = {:.7}, J(100) = {:.7}; J(50) − J(25) = {:.2e}, J(100) − J(50) = {:.2e}",
+        j[0],
+        j[1],
+        j[2],
+        j[1] - j[0],
+        j[2] - j[1]
+    );
+    for s in [&coarse, mid, &fine] {
+        assert_eq!(s.status, SqpStatus::Converged, "N = {}", s.intervals);
+    }
+    assert!(
+        (j[2] - j[1]).abs() < 0.1 * (j[1] - j[0]).abs(),
+        "no mesh convergence: {j:?}"
+    );
+    let (n, reference) = REFERENCE[1];
+    assert_eq!(fine.intervals, n);
+    assert!((j[2] - reference).abs() / reference < 1e-5, "{j:?}");
 }
 
 /// The specification's own example of an impossible task (issue: reliability): the box's end

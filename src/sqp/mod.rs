@@ -148,6 +148,9 @@ const STALL_VIOLATION: f64 = 1e-2;
 /// Largest shift δ (scaled) that may make the exact Hessian positive definite on a
 /// subproblem's face; beyond it, the step of the clamped Hessian stands.
 const FACE_MAX_SHIFT: f64 = 1e-2;
+/// Largest shift tried to shorten a face step that left its face: a larger one makes steps
+/// shorter than the clamped Hessian's.
+const FACE_RETRY_SHIFT: f64 = 1e-4;
 
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
@@ -696,15 +699,29 @@ impl<'a> Sqp<'a> {
                     prox,
                     FACE_MAX_SHIFT,
                 ) {
-                    let args = QpArgs {
-                        h: &h_face,
-                        g: &g,
-                        ..qp_args
-                    };
-                    if let Some(fs) = self.qp.polish(&args.data(rho, prox), &s) {
-                        s = fs;
-                        polished = true;
-                        last_convexity = convexify::Convexity::Face(shift);
+                    // A nearly flat direction can make the face step so long that it leaves
+                    // the face; a larger shift shortens it (as a trust region would).
+                    let mut h_try = h_face;
+                    let mut tried = shift;
+                    loop {
+                        let args = QpArgs {
+                            h: &h_try,
+                            g: &g,
+                            ..qp_args
+                        };
+                        if let Some(fs) = self.qp.polish(&args.data(rho, prox), &s) {
+                            s = fs;
+                            polished = true;
+                            last_convexity = convexify::Convexity::Face(tried);
+                            break;
+                        }
+                        if tried >= FACE_RETRY_SHIFT {
+                            break;
+                        }
+                        let next = (tried * 100.0).clamp(1e-6, FACE_RETRY_SHIFT);
+                        let nd = h_try.len() - self.n;
+                        h_try[nd..].iter_mut().for_each(|v| *v += next - tried);
+                        tried = next;
                     }
                 }
             }

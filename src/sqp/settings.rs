@@ -40,7 +40,7 @@ impl Default for SqpSettings {
         SqpSettings {
             tol: 1e-8,
             acceptable_tol: 1e-6,
-            max_iter: 200,
+            max_iter: 500,
             rho_init: 10.0,
             rho_max: 1e6,
             trust_box: 100.0,
