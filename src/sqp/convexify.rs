@@ -144,6 +144,44 @@ impl Convexifier {
         Llt::try_new_with_symbolic(sym.clone(), mat, Side::Upper).is_ok()
     }
 
+    /// `J_Sᵀ W J_S` over the rows `S` that `in_set` selects, plus 1 on the diagonal of the
+    /// `held` variables (a variable held at a bound is fixed on the face, like an equality),
+    /// laid out as the P entries after the element entries; and the row weights W, zero
+    /// outside S.
+    ///
+    /// Each row is weighed by its inverse squared size: the automatic scaling leaves some rows
+    /// 100 times larger than others (lifting: inverse dynamics against the defects), and
+    /// unweighed they would make the augmented matrix 10⁴ times worse conditioned than the
+    /// row that needed μ. Any positive weights keep the term constant on the face.
+    fn augmentation(
+        &self,
+        jv: &[f64],
+        in_set: impl Fn(usize) -> bool,
+        held: &[bool],
+    ) -> (Vec<f64>, Vec<f64>) {
+        let n_jtj = self.entries.len() - self.n_elem - self.n;
+        let mut jtj = vec![0.0; n_jtj + self.n];
+        for (j, &a) in held.iter().enumerate() {
+            if a {
+                jtj[n_jtj + j] = 1.0;
+            }
+        }
+        let mut weight = vec![0.0; self.weight.len()];
+        for r in self.rows.iter().filter(|r| in_set(r.row)) {
+            let mut slot = vec![0.0; r.cols.len()];
+            for &(k, sl) in &r.entries {
+                slot[sl] += jv[k];
+            }
+            let size = slot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let w = if size > 0.0 { 1.0 / (size * size) } else { 0.0 };
+            weight[r.row] = w;
+            for &(a, b, e) in &r.pairs {
+                jtj[e - self.n_elem] += w * slot[a] * slot[b];
+            }
+        }
+        (jtj, weight)
+    }
+
     /// Hessian values for the P entries and, in exact mode, the gradient shift. `resid[r]`
     /// is `Some(c_r − target_r)` for the rows the augmented term weighs; `jv` and the
     /// residuals are in scaled units. `prox` is the proximal weight the subproblem adds to
@@ -162,33 +200,8 @@ impl Convexifier {
         g: &mut [f64],
     ) -> (Vec<f64>, Convexity) {
         let exact = element_values(elements, hess, sx, None);
-        let n_jtj = self.entries.len() - self.n_elem - self.n;
-        let mut jtj = vec![0.0; n_jtj + self.n];
-        // A variable held at a bound is fixed in the subproblem as long as it stays there,
-        // so μ on its diagonal is exact on that face, like μ JᵀJ for an equality.
-        for (j, &a) in bound_active.iter().enumerate() {
-            if a {
-                jtj[n_jtj + j] = 1.0;
-            }
-        }
-        // Each row is weighed by its inverse squared size: the automatic scaling leaves
-        // some rows 100 times larger than others (lifting: inverse dynamics against the
-        // defects), and unweighed they would make the augmented matrix 10⁴ times worse
-        // conditioned than the row that needed μ. Any positive weights keep the term
-        // constant on the face.
-        self.weight.iter_mut().for_each(|w| *w = 0.0);
-        for r in self.rows.iter().filter(|r| resid[r.row].is_some()) {
-            let mut slot = vec![0.0; r.cols.len()];
-            for &(k, sl) in &r.entries {
-                slot[sl] += jv[k];
-            }
-            let size = slot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-            let w = if size > 0.0 { 1.0 / (size * size) } else { 0.0 };
-            self.weight[r.row] = w;
-            for &(a, b, e) in &r.pairs {
-                jtj[e - self.n_elem] += w * slot[a] * slot[b];
-            }
-        }
+        let jtj;
+        (jtj, self.weight) = self.augmentation(jv, |r| resid[r].is_some(), bound_active);
         let mut mu = self.mu;
         let mu0 = self.mu;
         for _ in 0..5 {
@@ -245,23 +258,7 @@ impl Convexifier {
     ) -> Option<(Vec<f64>, f64)> {
         let exact = element_values(elements, hess, sx, None);
         let n_jtj = self.entries.len() - self.n_elem - self.n;
-        let mut jtj = vec![0.0; n_jtj + self.n];
-        for (j, &a) in held.iter().enumerate() {
-            if a {
-                jtj[n_jtj + j] = 1.0;
-            }
-        }
-        for r in self.rows.iter().filter(|r| face[r.row]) {
-            let mut slot = vec![0.0; r.cols.len()];
-            for &(k, sl) in &r.entries {
-                slot[sl] += jv[k];
-            }
-            let size = slot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-            let w = if size > 0.0 { 1.0 / (size * size) } else { 0.0 };
-            for &(a, b, e) in &r.pairs {
-                jtj[e - self.n_elem] += w * slot[a] * slot[b];
-            }
-        }
+        let (jtj, _) = self.augmentation(jv, |r| face[r], held);
         let mut deltas = vec![0.0];
         let mut d = (self.face_delta / 10.0).max(1e-8);
         while d <= max_delta {
