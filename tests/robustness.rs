@@ -4,8 +4,8 @@
 //! (`cargo test --release --test robustness -- --nocapture` prints it).
 //!
 //! The meshes are the registered ones, capped at `MAX_INTERVALS` to keep the file fast (about
-//! 30 s); the floor asserted is what the current solver meets (see `FLOOR`). Lifting has its own test,
-//! ignored while the SQP does not converge on it even from its nominal guess.
+//! 30 s); the floor asserted is what the current solver meets (see `FLOOR`). Lifting has its own
+//! test, ignored in the default run for its cost (see its reason).
 
 mod common;
 
@@ -168,7 +168,7 @@ fn perturbations_are_deterministic_and_move_the_guess() {
 /// The specification's requirement: lifting converges from at least 9 of 10 perturbed
 /// guesses at its registered configuration.
 #[test]
-#[ignore = "the SQP does not converge on the lifting problem yet, not even from its nominal guess (see tests/lifting.rs::solved_lift_meets_the_spec); enable when it does"]
+#[ignore = "28 minutes (eleven lifting solves at HS N = 50, 75 to 500 iterations each), more than CI can spend; run it with `cargo test --release --test robustness -- --ignored --nocapture` (2026-12-13: 10 of 10, nine Converged in 75–326 iterations, seed 9 Acceptable at 500)"]
 fn lifting_converges_from_9_of_10_perturbed_guesses() {
     let p = Lifting::new(Default::default());
     let e = problems::find("lifting").unwrap();
