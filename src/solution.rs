@@ -2,7 +2,7 @@
 //! Written as JSON and CSV atomically (temporary file, then rename).
 
 use crate::nlp::Nlp;
-use crate::problem::Problem;
+use crate::problem::{Problem, Var};
 use crate::sqp::{IterationLog, Kkt, SqpResult, SqpStatus, Violation};
 use crate::transcription::spline::SplineTrajectory;
 use crate::transcription::{Method, Transcription, interpolate};
@@ -111,20 +111,8 @@ impl Solution {
             .map(|j| r.lambda[n_def + j * ng..n_def + (j + 1) * ng].to_vec())
             .collect();
         Solution {
-            problem: tr.problem.name().to_string(),
             method: tr.method,
             intervals: tr.mesh.len() - 1,
-            status: r.status,
-            message: r.message.clone(),
-            objective: r.objective,
-            iterations: r.iterations,
-            qp_iterations: r.qp_iterations,
-            solve_seconds: r.solve_seconds,
-            kkt: r.kkt,
-            state_names: tr.states.iter().map(|v| v.name.clone()).collect(),
-            control_names: tr.controls.iter().map(|v| v.name.clone()).collect(),
-            parameter_names: tr.parameters.iter().map(|v| v.name.clone()).collect(),
-            path_names: tr.path.iter().map(|v| v.name.clone()).collect(),
             time,
             states,
             controls,
@@ -135,6 +123,45 @@ impl Solution {
             path_multipliers,
             boundary_multipliers: r.lambda[n_def + np_ * ng..].to_vec(),
             path_values,
+            ..Solution::of_result(
+                tr.problem.name(),
+                [&tr.states, &tr.controls, &tr.parameters, &tr.path],
+                r,
+            )
+        }
+    }
+
+    /// What the solver's result and the problem's declarations (`[states, controls,
+    /// parameters, path constraints]`) fix, whatever the transcription. The trajectory, its
+    /// multipliers and the transcription's description are left empty for the transcription
+    /// to fill (`Solution { time, states, …, ..Solution::of_result(…) }`).
+    pub fn of_result(problem: &str, vars: [&[Var]; 4], r: &SqpResult) -> Self {
+        let names = |v: &[Var]| v.iter().map(|v| v.name.clone()).collect();
+        Solution {
+            problem: problem.to_string(),
+            method: Method::Trapezoidal,
+            intervals: 0,
+            status: r.status,
+            message: r.message.clone(),
+            objective: r.objective,
+            iterations: r.iterations,
+            qp_iterations: r.qp_iterations,
+            solve_seconds: r.solve_seconds,
+            kkt: r.kkt,
+            state_names: names(vars[0]),
+            control_names: names(vars[1]),
+            parameter_names: names(vars[2]),
+            path_names: names(vars[3]),
+            time: Vec::new(),
+            states: Vec::new(),
+            controls: Vec::new(),
+            state_derivatives: Vec::new(),
+            parameters: Vec::new(),
+            final_time: f64::NAN,
+            defect_multipliers: Vec::new(),
+            path_multipliers: Vec::new(),
+            boundary_multipliers: Vec::new(),
+            path_values: Vec::new(),
             violations: r.violations.clone(),
             warnings: Vec::new(),
             history: r.history.clone(),

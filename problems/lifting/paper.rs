@@ -320,6 +320,13 @@ pub fn summary_text(
     collocation: Option<(&str, &Checks)>,
 ) -> String {
     let cell = |ok: bool, text: String| format!("{} {text}", mark(ok));
+    // How far the joint ranges (rad) and torque limits (N·m) are exceeded, 0 when they hold.
+    let excess = |joint: f64, torque: f64| {
+        cell(
+            joint.max(torque) <= report::BOUND_TOL,
+            format!("{:.1e}, {:.1e}", joint.max(0.0), torque.max(0.0)),
+        )
+    };
     // One row: the quantity, the paper variant's cell, the collocation solution's cell.
     type Row = (String, String, String);
     let rows_of = |c: &Checks, is_paper: bool| -> Vec<Row> {
@@ -384,14 +391,7 @@ pub fn summary_text(
             ),
             (
                 "bounds exceeded by (rad, N·m)".into(),
-                cell(
-                    b.joint_bound_violation.max(b.torque_bound_violation) <= report::BOUND_TOL,
-                    format!(
-                        "{:.1e}, {:.1e}",
-                        b.joint_bound_violation.max(0.0),
-                        b.torque_bound_violation.max(0.0)
-                    ),
-                ),
+                excess(b.joint_bound_violation, b.torque_bound_violation),
                 String::new(),
             ),
             (
@@ -447,14 +447,7 @@ pub fn summary_text(
             ),
             (
                 "limits exceeded by (rad, N·m)".into(),
-                cell(
-                    w.joint_excess.max(w.torque_excess) <= report::BOUND_TOL,
-                    format!(
-                        "{:.1e}, {:.1e}",
-                        w.joint_excess.max(0.0),
-                        w.torque_excess.max(0.0)
-                    ),
-                ),
+                excess(w.joint_excess, w.torque_excess),
                 String::new(),
             ),
             (

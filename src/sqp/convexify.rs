@@ -17,6 +17,10 @@
 //! clamping its eigenvalues at `min_curvature` makes it positive semidefinite, and a sum of
 //! positive semidefinite blocks is positive semidefinite. This keeps the sparsity but changes
 //! the curvature, so it is used only when the exact form is not convex.
+//!
+//! On the face a clamped subproblem finds, the exact Hessian often is convex, perhaps after a
+//! small shift δ: [`Convexifier::face`] finds that δ with the same Finsler test over the
+//! face's rows, and the SQP then solves the face with it ([`Convexity::Face`]).
 
 use crate::qp::Pattern;
 use faer::Side;
@@ -182,7 +186,8 @@ impl Convexifier {
         (jtj, weight)
     }
 
-    /// Hessian values for the P entries and, in exact mode, the gradient shift. `resid[r]`
+    /// Hessian values for the P entries and, in exact mode, the gradient shift, from the
+    /// unconvexified element values `exact` ([`element_values`] without clamping). `resid[r]`
     /// is `Some(c_r − target_r)` for the rows the augmented term weighs; `jv` and the
     /// residuals are in scaled units. `prox` is the proximal weight the subproblem adds to
     /// its diagonal (directions of zero curvature that no equality fixes, e.g. ones held by
@@ -190,22 +195,19 @@ impl Convexifier {
     #[allow(clippy::too_many_arguments)]
     pub fn values(
         &mut self,
-        elements: &[Vec<usize>],
-        hess: &[Vec<f64>],
-        sx: &[f64],
+        exact: &[f64],
         jv: &[f64],
         resid: &[Option<f64>],
         bound_active: &[bool],
         prox: f64,
         g: &mut [f64],
     ) -> (Vec<f64>, Convexity) {
-        let exact = element_values(elements, hess, sx, None);
         let jtj;
         (jtj, self.weight) = self.augmentation(jv, |r| resid[r].is_some(), bound_active);
         let mut mu = self.mu;
         let mu0 = self.mu;
         for _ in 0..5 {
-            let mut v = exact.clone();
+            let mut v = exact.to_vec();
             v.extend(jtj.iter().map(|x| mu * x));
             if self.is_positive_definite(&v, prox) {
                 self.mu = (mu * 0.5).max(1e-2);
@@ -227,7 +229,7 @@ impl Convexifier {
         // KKT factorisation needs is the right inertia (H positive definite on the null
         // space of the active constraints), not a positive definite H. Offer the exact
         // Hessian, unverified; the caller falls back to `clamped` if the solve fails.
-        let mut v = exact;
+        let mut v = exact.to_vec();
         v.extend(jtj.iter().map(|x| mu0 * x));
         for r in &self.rows {
             if let Some(res) = resid[r.row] {
@@ -239,24 +241,22 @@ impl Convexifier {
         (v, Convexity::Unverified(mu0))
     }
 
-    /// Exact Hessian values for the P entries, shifted by the smallest `δ` of a ladder
-    /// (0, then 1e-8 up to `max_delta` by tens) for which it is positive definite on the null
+    /// Exact Hessian values (`exact`, as for [`Convexifier::values`]) shifted by the smallest
+    /// `δ` of a ladder (0, then by tens from a tenth of the last δ that worked, at least 1e-8,
+    /// up to `max_delta`) for which the Hessian is positive definite on the null
     /// space of the face: the rows in `face` and the variables in `held`. Finsler's lemma
     /// again: that holds when `H + δI + μ J_Fᵀ W J_F` is positive definite for a large
     /// enough μ, which a Cholesky factorisation checks. `None` if no δ of the ladder works.
     #[allow(clippy::too_many_arguments)]
     pub fn face(
         &mut self,
-        elements: &[Vec<usize>],
-        hess: &[Vec<f64>],
-        sx: &[f64],
+        exact: &[f64],
         jv: &[f64],
         face: &[bool],
         held: &[bool],
         prox: f64,
         max_delta: f64,
     ) -> Option<(Vec<f64>, f64)> {
-        let exact = element_values(elements, hess, sx, None);
         let n_jtj = self.entries.len() - self.n_elem - self.n;
         let (jtj, _) = self.augmentation(jv, |r| face[r], held);
         let mut deltas = vec![0.0];
@@ -267,13 +267,13 @@ impl Convexifier {
         }
         for &delta in &deltas {
             for mu in [1e2, 1e4, 1e6] {
-                let mut v = exact.clone();
+                let mut v = exact.to_vec();
                 v.extend(jtj.iter().map(|x| mu * x));
                 let nd = v.len() - self.n;
                 v[nd..].iter_mut().for_each(|x| *x += delta);
                 if self.is_positive_definite(&v, prox) {
                     self.face_delta = delta;
-                    let mut out = exact;
+                    let mut out = exact.to_vec();
                     out.extend(std::iter::repeat_n(0.0, n_jtj));
                     out.extend(std::iter::repeat_n(delta, self.n));
                     return Some((out, delta));
@@ -411,16 +411,8 @@ mod exact_tests {
         let jac = vec![(0, 1)];
         let mut c = Convexifier::new(2, 1, &el, &jac);
         let mut g = vec![0.0, 0.0];
-        let (v, mode) = c.values(
-            &el,
-            &[vec![1.0, 0.0, 0.0, 0.0]],
-            &[1.0, 1.0],
-            &[1.0],
-            &[Some(0.5)],
-            &[false, false],
-            1e-10,
-            &mut g,
-        );
+        let exact = element_values(&el, &[vec![1.0, 0.0, 0.0, 0.0]], &[1.0, 1.0], None);
+        let (v, mode) = c.values(&exact, &[1.0], &[Some(0.5)], &[false, false], 1e-10, &mut g);
         assert!(matches!(mode, Convexity::Exact(_)), "{mode:?}");
         assert_eq!(v.len(), c.entries.len());
         // The gradient gains μ Jᵀ r.

@@ -529,16 +529,16 @@ impl<'a> Sqp<'a> {
             let prox = (1e-3 * kkt.max()).clamp(1e-10, 1e-6);
             delta = delta.max(prox);
             let g_plain = gq.clone();
-            let (mut h, mut convexity) = self.convex.values(
+            // The unconvexified element values, for the exact mode and the face step.
+            let exact = convexify::element_values(
                 &self.nlp.structure().elements,
                 &p.d.hess,
                 &self.sc.sx,
-                &jv,
-                &resid,
-                &bound_active,
-                prox,
-                &mut gq,
+                None,
             );
+            let (mut h, mut convexity) =
+                self.convex
+                    .values(&exact, &jv, &resid, &bound_active, prox, &mut gq);
             let lb: Vec<f64> = (0..self.n).map(|j| (xl[j] - p.xs[j]).max(-trust)).collect();
             let ub: Vec<f64> = (0..self.n).map(|j| (xu[j] - p.xs[j]).min(trust)).collect();
             let viol0: f64 = (0..self.m).map(|i| violation(p.c[i], cl[i], cu[i])).sum();
@@ -689,16 +689,10 @@ impl<'a> Sqp<'a> {
                     .map(|i| cl[i] == cu[i] || s.lambda[i].abs() > 1e-8 * ymax)
                     .collect();
                 let held: Vec<bool> = s.z.iter().map(|v| v.abs() > 1e-8 * ymax).collect();
-                if let Some((h_face, shift)) = self.convex.face(
-                    &self.nlp.structure().elements,
-                    &p.d.hess,
-                    &self.sc.sx,
-                    &jv,
-                    &face,
-                    &held,
-                    prox,
-                    FACE_MAX_SHIFT,
-                ) {
+                if let Some((h_face, shift)) =
+                    self.convex
+                        .face(&exact, &jv, &face, &held, prox, FACE_MAX_SHIFT)
+                {
                     // A nearly flat direction can make the face step so long that it leaves
                     // the face; a larger shift shortens it (as a trust region would).
                     let mut h_try = h_face;

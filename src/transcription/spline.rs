@@ -785,20 +785,8 @@ impl<'a, P: SecondOrder> SplineTranscription<'a, P> {
             .collect();
         let off = n * m_pt + (n - 1) * self.steps.len();
         Solution {
-            problem: self.problem.name().to_string(),
             method: crate::Method::Trapezoidal,
             intervals: n - 1,
-            status: r.status,
-            message: r.message.clone(),
-            objective: r.objective,
-            iterations: r.iterations,
-            qp_iterations: r.qp_iterations,
-            solve_seconds: r.solve_seconds,
-            kkt: r.kkt,
-            state_names: self.states.iter().map(|v| v.name.clone()).collect(),
-            control_names: self.controls.iter().map(|v| v.name.clone()).collect(),
-            parameter_names: self.parameters.iter().map(|v| v.name.clone()).collect(),
-            path_names: self.path.iter().map(|v| v.name.clone()).collect(),
             time: (0..n).map(|i| self.time_of(i)).collect(),
             states,
             controls,
@@ -807,16 +795,17 @@ impl<'a, P: SecondOrder> SplineTranscription<'a, P> {
                 .map(|k| r.x[self.ip(k)])
                 .collect(),
             final_time: self.tf,
-            defect_multipliers: Vec::new(),
             path_multipliers: (0..n)
                 .map(|i| r.lambda[i * m_pt..i * m_pt + ng].to_vec())
                 .collect(),
             boundary_multipliers: r.lambda[off..].to_vec(),
             path_values,
-            violations: r.violations.clone(),
-            warnings: Vec::new(),
-            history: r.history.clone(),
             spline: Some(self.trajectory(&r.x)),
+            ..Solution::of_result(
+                self.problem.name(),
+                [&self.states, &self.controls, &self.parameters, &self.path],
+                r,
+            )
         }
     }
 }
