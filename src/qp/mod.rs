@@ -142,6 +142,8 @@ pub struct ElasticQp {
     static_reg: f64,
     pvals: Vec<f64>,
     avals: Vec<f64>,
+    /// Polishing's KKT assembly and factorisation (built by the first polish).
+    face_kkt: Option<polish::FaceKkt>,
 }
 
 impl ElasticQp {
@@ -212,6 +214,7 @@ impl ElasticQp {
             static_reg: STATIC_REG,
             pvals: Vec::new(),
             avals: Vec::new(),
+            face_kkt: None,
         }
     }
 

@@ -19,15 +19,21 @@
 
 use super::{ElasticQp, QpData, QpSolution};
 use clarabel::solver::SolverStatus;
-use faer::Mat;
-use faer::linalg::solvers::Solve;
-use faer::sparse::{SparseColMat, Triplet};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::sparse::linalg::lu::{
+    LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
+};
+use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, Mat, Par};
 
 /// Feasibility tolerance of a polished step (scaled units).
 const FEAS_TOL: f64 = 1e-9;
 /// Regularisation of the constraint block, removed again by iterative refinement: it keeps the
 /// factorisation defined when active rows are nearly dependent.
 const REG: f64 = 1e-12;
+/// Symbolic factorisations kept for reuse.
+const SYMBOLIC_CACHE: usize = 8;
 /// Active-set corrections tried before the interior-point answer is kept as it is.
 const MAX_PASSES: usize = 8;
 
@@ -69,7 +75,7 @@ impl ElasticQp {
     /// When the exact face step runs past the step box (weakly curved directions, such as the
     /// oscillating midpoint controls of Hermite–Simpson), the passes do not settle and the
     /// interior-point answer stands.
-    pub fn polish(&self, q: &QpData, sol: &QpSolution) -> Option<QpSolution> {
+    pub fn polish(&mut self, q: &QpData, sol: &QpSolution) -> Option<QpSolution> {
         if sol.s.iter().any(|&s| s > FEAS_TOL) {
             return None;
         }
@@ -157,39 +163,19 @@ impl ElasticQp {
     /// Solves the KKT system of `q` with the `active` constraints as equalities; returns the
     /// step and the multipliers (zero for inactive constraints).
     #[allow(clippy::type_complexity)]
-    fn solve_face(&self, q: &QpData, active: &[Active]) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+    fn solve_face(
+        &mut self,
+        q: &QpData,
+        active: &[Active],
+    ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         let (n, m) = (self.n, self.m);
         let na = active.len();
         let dim = n + na;
-        let mut trip = Vec::with_capacity(2 * q.h.len() + n + 2 * self.jac.len() + 3 * na);
-        for (&(i, j), &v) in self.hess.iter().zip(q.h) {
-            trip.push(Triplet::new(i, j, v));
-            if i != j {
-                trip.push(Triplet::new(j, i, v));
-            }
-        }
-        for j in 0..n {
-            trip.push(Triplet::new(j, j, q.delta));
-        }
-        let mut slot = vec![usize::MAX; m];
-        for (k, a) in active.iter().enumerate() {
-            if a.index < m {
-                slot[a.index] = n + k;
-            } else {
-                let j = a.index - m;
-                trip.push(Triplet::new(n + k, j, 1.0));
-                trip.push(Triplet::new(j, n + k, 1.0));
-            }
-        }
-        for (k, &(r, c)) in self.jac.iter().enumerate() {
-            if slot[r] != usize::MAX {
-                trip.push(Triplet::new(slot[r], c, q.j[k]));
-                trip.push(Triplet::new(c, slot[r], q.j[k]));
-            }
-        }
-        trip.extend((0..na).map(|k| Triplet::new(n + k, n + k, -REG)));
-        let reg = SparseColMat::<usize, f64>::try_new_from_triplets(dim, dim, &trip).ok()?;
-        let lu = reg.as_ref().sp_lu().ok()?;
+        let kkt = self
+            .face_kkt
+            .get_or_insert_with(|| FaceKkt::new(n, m, &self.hess, &self.jac));
+        let reg = kkt.assemble(q, active);
+        let lu = kkt.factorize(reg.as_ref(), active)?;
         let mut rhs = Mat::<f64>::zeros(dim, 1);
         for j in 0..n {
             rhs[(j, 0)] = -q.g[j];
@@ -201,8 +187,12 @@ impl ElasticQp {
                 a.target
             };
         }
+        let solve = |x: &mut Mat<f64>| {
+            let mut mem = MemBuffer::new(lu.symbolic().solve_in_place_scratch::<f64>(1, Par::Seq));
+            lu.solve_in_place_with_conj(Conj::No, x.as_mut(), Par::Seq, MemStack::new(&mut mem));
+        };
         let mut x = rhs.clone();
-        lu.solve_in_place(x.as_mut());
+        solve(&mut x);
         let scale = (0..dim).fold(1.0_f64, |a, i| a.max(rhs[(i, 0)].abs()));
         // Residual of the system without the regularisation: K x = K_reg x + REG·y.
         let residual = |x: &Mat<f64>| {
@@ -218,7 +208,7 @@ impl ElasticQp {
             if !rmax.is_finite() || rmax <= 1e-14 * scale {
                 break;
             }
-            lu.solve_in_place(r.as_mut());
+            solve(&mut r);
             x += &r;
         }
         let (_, rmax) = residual(&x);
@@ -236,6 +226,145 @@ impl ElasticQp {
             }
         }
         Some((d, lambda, z))
+    }
+}
+
+/// The KKT matrix of a face, assembled column by column from index lists built once, and the
+/// symbolic factorisations of the last few faces: polishing systems (the clamped subproblem's,
+/// then the face step's; those of neighbouring iterates) often share their active set, hence
+/// their pattern (on lifting 60 % of them do).
+pub(super) struct FaceKkt {
+    /// Per column of the symmetric H: (row, index of the value in `QpData::h`).
+    h_cols: Vec<Vec<(usize, usize)>>,
+    /// Per column of J: (constraint row, index of the value in `QpData::j`).
+    j_cols: Vec<Vec<(usize, usize)>>,
+    /// Per constraint row of J: (column, index of the value).
+    j_rows: Vec<Vec<(usize, usize)>>,
+    /// The symbolic factorisations of the last few faces, keyed by their active indices (rows
+    /// and bounds), most recent first.
+    symbolic: Vec<(Vec<usize>, SymbolicLu<usize>)>,
+    numeric: NumericLu<usize, f64>,
+}
+
+impl FaceKkt {
+    fn new(n: usize, m: usize, hess: &[(usize, usize)], jac: &[(usize, usize)]) -> Self {
+        let mut h_cols = vec![Vec::new(); n];
+        for (k, &(i, j)) in hess.iter().enumerate() {
+            h_cols[j].push((i, k));
+            if i != j {
+                h_cols[i].push((j, k));
+            }
+        }
+        let mut j_cols = vec![Vec::new(); n];
+        let mut j_rows = vec![Vec::new(); m];
+        for (k, &(r, c)) in jac.iter().enumerate() {
+            j_cols[c].push((r, k));
+            j_rows[r].push((c, k));
+        }
+        FaceKkt {
+            h_cols,
+            j_cols,
+            j_rows,
+            symbolic: Vec::new(),
+            numeric: NumericLu::new(),
+        }
+    }
+
+    /// `[H + δI, J_Aᵀ; J_A, −REG·I]` in compressed columns (duplicates summed).
+    fn assemble(&self, q: &QpData, active: &[Active]) -> SparseColMat<usize, f64> {
+        let (n, m) = (self.h_cols.len(), self.j_rows.len());
+        let dim = n + active.len();
+        let mut slot = vec![usize::MAX; m];
+        let mut bound_slot = vec![usize::MAX; n];
+        for (k, a) in active.iter().enumerate() {
+            if a.index < m {
+                slot[a.index] = n + k;
+            } else {
+                bound_slot[a.index - m] = n + k;
+            }
+        }
+        let mut col_ptr = Vec::with_capacity(dim + 1);
+        let mut row_idx = Vec::new();
+        let mut val = Vec::new();
+        col_ptr.push(0);
+        let mut col: Vec<(usize, f64)> = Vec::new();
+        let mut flush = |col: &mut Vec<(usize, f64)>| {
+            col.sort_unstable_by_key(|e| e.0);
+            for &(r, v) in col.iter() {
+                if row_idx.len() > *col_ptr.last().unwrap() && row_idx.last() == Some(&r) {
+                    *val.last_mut().unwrap() += v;
+                } else {
+                    row_idx.push(r);
+                    val.push(v);
+                }
+            }
+            col_ptr.push(row_idx.len());
+            col.clear();
+        };
+        for j in 0..n {
+            col.extend(self.h_cols[j].iter().map(|&(i, k)| (i, q.h[k])));
+            col.push((j, q.delta));
+            col.extend(
+                self.j_cols[j]
+                    .iter()
+                    .filter(|e| slot[e.0] != usize::MAX)
+                    .map(|&(r, k)| (slot[r], q.j[k])),
+            );
+            if bound_slot[j] != usize::MAX {
+                col.push((bound_slot[j], 1.0));
+            }
+            flush(&mut col);
+        }
+        for (k, a) in active.iter().enumerate() {
+            if a.index < m {
+                col.extend(self.j_rows[a.index].iter().map(|&(c, kk)| (c, q.j[kk])));
+            } else {
+                col.push((a.index - m, 1.0));
+            }
+            col.push((n + k, -REG));
+            flush(&mut col);
+        }
+        let symbolic = SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx);
+        SparseColMat::new(symbolic, val)
+    }
+
+    fn factorize(
+        &mut self,
+        a: SparseColMatRef<'_, usize, f64>,
+        active: &[Active],
+    ) -> Option<LuRef<'_, usize, f64>> {
+        let key: Vec<usize> = active.iter().map(|b| b.index).collect();
+        let hit = self.symbolic.iter().position(|(k, _)| *k == key);
+        let entry = match hit {
+            Some(i) => self.symbolic.remove(i),
+            None => {
+                // faer's heuristic picks the simplicial LU for these systems; on lifting's the
+                // supernodal one is faster (30.7 s against 38.2 s for the whole N = 25 solve).
+                let params = LuSymbolicParams {
+                    supernodal_flop_ratio_threshold: SupernodalThreshold::FORCE_SUPERNODAL,
+                    ..Default::default()
+                };
+                (key, factorize_symbolic_lu(a.symbolic(), params).ok()?)
+            }
+        };
+        self.symbolic.truncate(SYMBOLIC_CACHE - 1);
+        self.symbolic.insert(0, entry);
+        let symbolic = &self.symbolic[0].1;
+        // A fresh numeric part: faer's LU does not resize one that held a factorisation of
+        // another size.
+        self.numeric = NumericLu::new();
+        let mut mem = MemBuffer::new(
+            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+        );
+        symbolic
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                a,
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .ok()
     }
 }
 
@@ -306,7 +435,7 @@ mod tests {
         // min ½(d0² + d1²) − d1  s.t.  d0 + d1 = 1,  d0 ≥ 0.9: the bound is active with
         // z0 = −1.8. Starting from a point claiming the upper bound d0 ≤ 10 instead, the
         // active-set passes find the true solution.
-        let qp = ElasticQp::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0), (0, 1)], &[0.0], &[0.0]);
+        let mut qp = ElasticQp::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0), (0, 1)], &[0.0], &[0.0]);
         let q = data(
             &[1.0, 1.0],
             &[0.0, -1.0],
