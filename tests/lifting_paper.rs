@@ -279,7 +279,8 @@ fn the_optimum_is_not_unique() {
 }
 
 /// Rounded so that the last digits do not matter: the checks' verdicts, the ranges in mm,
-/// the joint angles in tenths of a degree.
+/// the joint angles in degrees (the optimum is not unique, and rounding-level changes in the
+/// solver move it along its family by tenths of a degree).
 #[test]
 fn paper_variant_snapshot() {
     let (problem, s) = solved();
@@ -310,7 +311,7 @@ fn paper_variant_snapshot() {
     for t in [0.0, 0.3, 0.6, 0.9, 1.2] {
         let q = s.sample(t).0;
         let deg: Vec<String> = (0..5)
-            .map(|j| format!("{:.1}", q[j].to_degrees() + 0.0))
+            .map(|j| format!("{:.0}", q[j].to_degrees() + 0.0))
             .collect();
         text.push_str(&format!("q({t:.1} s) = ({}) deg\n", deg.join(", ")));
     }

@@ -148,9 +148,8 @@ const STALL_VIOLATION: f64 = 1e-2;
 /// Largest shift δ (scaled) that may make the exact Hessian positive definite on a
 /// subproblem's face; beyond it, the step of the clamped Hessian stands.
 const FACE_MAX_SHIFT: f64 = 1e-2;
-/// Largest shift tried to shorten a face step that left its face: a larger one makes steps
-/// shorter than the clamped Hessian's.
-const FACE_RETRY_SHIFT: f64 = 1e-4;
+/// The proximal term (scaled) of the steps from a stationary but infeasible point.
+const FEASIBILITY_PROX: f64 = 1e-4;
 
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
@@ -526,7 +525,15 @@ impl<'a> Sqp<'a> {
             let mut gq = g.clone();
             // A proximal term that vanishes with the KKT error: it fixes flat directions of
             // the model without spoiling the fast local convergence.
-            let prox = (1e-3 * kkt.max()).clamp(1e-10, 1e-6);
+            // Once the point is stationary to tolerance and only feasibility is left, a firm
+            // one stops the Newton steps drifting along nearly flat directions of the
+            // Lagrangian (lifting's elbow), each drift making new violation through the
+            // constraints' curvature: at N = 50 that drift took 40 iterations.
+            let prox = if kkt.dual <= self.set.tol && kkt.complementarity <= self.set.tol {
+                FEASIBILITY_PROX
+            } else {
+                (1e-3 * kkt.max()).clamp(1e-10, 1e-6)
+            };
             delta = delta.max(prox);
             let g_plain = gq.clone();
             // The unconvexified element values, for the exact mode and the face step.
@@ -693,29 +700,23 @@ impl<'a> Sqp<'a> {
                     self.convex
                         .face(&exact, &jv, &face, &held, prox, FACE_MAX_SHIFT)
                 {
-                    // A nearly flat direction can make the face step so long that it leaves
-                    // the face; a larger shift shortens it (as a trust region would).
-                    let mut h_try = h_face;
-                    let mut tried = shift;
-                    loop {
-                        let args = QpArgs {
-                            h: &h_try,
-                            g: &g,
-                            ..qp_args
-                        };
-                        if let Some(fs) = self.qp.polish(&args.data(rho, prox), &s) {
-                            s = fs;
-                            polished = true;
-                            last_convexity = convexify::Convexity::Face(tried);
-                            break;
-                        }
-                        if tried >= FACE_RETRY_SHIFT {
-                            break;
-                        }
-                        let next = (tried * 100.0).clamp(1e-6, FACE_RETRY_SHIFT);
-                        let nd = h_try.len() - self.n;
-                        h_try[nd..].iter_mut().for_each(|v| *v += next - tried);
-                        tried = next;
+                    // The exact subproblem's solution near that face; failing that (the step
+                    // runs into constraints off the face, or drops some on it), the minimiser
+                    // on the face and on the constraints that block the way to it.
+                    let args = QpArgs {
+                        h: &h_face,
+                        g: &g,
+                        ..qp_args
+                    };
+                    let data = args.data(rho, prox);
+                    let step = self
+                        .qp
+                        .polish(&data, &s)
+                        .or_else(|| self.qp.blocked_face_step(&data, &s));
+                    if let Some(fs) = step {
+                        s = fs;
+                        polished = true;
+                        last_convexity = convexify::Convexity::Face(shift);
                     }
                 }
             }
