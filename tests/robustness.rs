@@ -5,7 +5,7 @@
 //!
 //! The meshes are the registered ones, capped at `MAX_INTERVALS` to keep the file fast (about
 //! 30 s); the floor asserted is what the current solver meets (see `FLOOR`). Lifting has its own
-//! test, ignored in the default run for its cost (see its reason).
+//! test, the longest of the suite (eleven solves at HS N = 50, a few minutes).
 
 mod common;
 
@@ -34,8 +34,9 @@ struct Row {
     seconds: f64,
 }
 
-/// Solves `p` from its guess and from one perturbed guess per seed.
-fn study<P: Problem>(p: &P, method: Method, intervals: usize, seeds: &[u64]) -> Row {
+/// Solves `p` from its guess and from one perturbed guess per seed (the seeds shared out over
+/// the machine's cores).
+fn study<P: Problem + Sync>(p: &P, method: Method, intervals: usize, seeds: &[u64]) -> Row {
     let start = Instant::now();
     let opts = quiet_options(method, intervals);
     let nominal = run::solve(p, &opts)
@@ -43,18 +44,34 @@ fn study<P: Problem>(p: &P, method: Method, intervals: usize, seeds: &[u64]) -> 
         .solution
         .status
         .is_success();
-    let mut perturbed = Vec::new();
-    let mut converged = 0;
-    for &seed in seeds {
-        let q = Perturbed::new(p, seed, AMPLITUDE);
-        let s = run::solve(&q, &opts)
-            .expect("a perturbed guess is well defined")
-            .solution;
-        if s.status.is_success() {
-            converged += 1;
-        }
-        perturbed.push((seed, format!("{:?}/{}", s.status, s.iterations)));
-    }
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let chunk = seeds.len().div_ceil(workers).max(1);
+    let outcomes: Vec<(u64, bool, String)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = seeds
+            .chunks(chunk)
+            .map(|part| {
+                let opts = &opts;
+                scope.spawn(move || {
+                    part.iter()
+                        .map(|&seed| {
+                            let q = Perturbed::new(p, seed, AMPLITUDE);
+                            let s = run::solve(&q, opts)
+                                .expect("a perturbed guess is well defined")
+                                .solution;
+                            let status = format!("{:?}/{}", s.status, s.iterations);
+                            (seed, s.status.is_success(), status)
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().expect("a solve panicked"))
+            .collect()
+    });
+    let converged = outcomes.iter().filter(|o| o.1).count();
+    let perturbed = outcomes.into_iter().map(|(seed, _, s)| (seed, s)).collect();
     Row {
         name: p.name().to_string(),
         config: format!("{} N = {intervals}", method.short()),
@@ -168,7 +185,6 @@ fn perturbations_are_deterministic_and_move_the_guess() {
 /// The specification's requirement: lifting converges from at least 9 of 10 perturbed
 /// guesses at its registered configuration.
 #[test]
-#[ignore = "28 minutes (eleven lifting solves at HS N = 50, 75 to 500 iterations each), more than CI can spend; run it with `cargo test --release --test robustness -- --ignored --nocapture` (2026-12-13: 10 of 10, nine Converged in 75–326 iterations, seed 9 Acceptable at 500)"]
 fn lifting_converges_from_9_of_10_perturbed_guesses() {
     let p = Lifting::new(Default::default());
     let e = problems::find("lifting").unwrap();
