@@ -4,6 +4,7 @@
 
 mod common;
 
+use common::{degrees, mm};
 use predyn::problems::lifting::{Lifting, LiftingParams, WRIST, report};
 use predyn::run::{self, RunError, read_params};
 use predyn::solution::Solution;
@@ -167,7 +168,6 @@ fn solved_lift_meets_the_spec() {
 fn default_variant_snapshot() {
     let (lift, sol) = solved();
     let b = report::balance(lift, sol, 601);
-    let mm = |v: f64| format!("{:+}", (v * 1e3).round() + 0.0);
     let mut text = format!(
         "{:?}, J = {:.5}, ankle term below 1e-6: {}\n",
         sol.status,
@@ -185,13 +185,10 @@ fn default_variant_snapshot() {
     ));
     for t in [0.0, 0.3, 0.6, 0.9, 1.2] {
         let (x, u) = sol.sample(t);
-        let deg: Vec<String> = (0..5)
-            .map(|j| format!("{:.1}", (x[j].to_degrees() * 10.0).round() / 10.0 + 0.0))
-            .collect();
         let tau: Vec<String> = (5..10).map(|j| format!("{}", u[j].round() + 0.0)).collect();
         text.push_str(&format!(
             "t = {t:.1} s: q = ({}) deg, tau = ({}) N·m\n",
-            deg.join(", "),
+            degrees(&x[..5], 1),
             tau.join(", ")
         ));
     }

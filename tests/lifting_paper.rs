@@ -8,6 +8,9 @@
 //! --nocapture` prints them). Also: the spline NLP's exact derivatives against central
 //! differences, the command line of the variant, and a snapshot of the rounded result.
 
+mod common;
+
+use common::{degrees, mm};
 use predyn::nlp::{Derivatives, Nlp};
 use predyn::problems::lifting::paper::{self, LiftingPaper, PaperGuess};
 use predyn::problems::lifting::{GUESS_POSTURE_DEG, LiftingParams};
@@ -285,7 +288,6 @@ fn the_optimum_is_not_unique() {
 fn paper_variant_snapshot() {
     let (problem, s) = solved();
     let c = paper::checks(&problem.lift, s);
-    let mm = |v: f64| format!("{:+}", (v * 1e3).round() + 0.0);
     let mut text = format!(
         "{:?}, objective below {:.0e}: {}\n",
         s.status,
@@ -310,10 +312,7 @@ fn paper_variant_snapshot() {
     ));
     for t in [0.0, 0.3, 0.6, 0.9, 1.2] {
         let q = s.sample(t).0;
-        let deg: Vec<String> = (0..5)
-            .map(|j| format!("{:.0}", q[j].to_degrees() + 0.0))
-            .collect();
-        text.push_str(&format!("q({t:.1} s) = ({}) deg\n", deg.join(", ")));
+        text.push_str(&format!("q({t:.1} s) = ({}) deg\n", degrees(&q[..5], 0)));
     }
     insta::assert_snapshot!(text);
 }

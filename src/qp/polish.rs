@@ -120,10 +120,10 @@ impl ElasticQp {
         }
         let (n, m) = (self.n, self.m);
         let mut active = self.predicted_active(q, &sol.d, &sol.lambda, &sol.z);
+        let face_len = active.len();
         let (mut d, mut lambda, mut z) = (sol.d.clone(), sol.lambda.clone(), sol.z.clone());
         let mut on_face = vec![false; m + n];
         active.iter().for_each(|a| on_face[a.index] = true);
-        let mut blocks = 0;
         loop {
             let (df, lf, zf) = self.solve_face(q, &active)?;
             let (c0, c1) = (self.linearised(q, &d), self.linearised(q, &df));
@@ -164,10 +164,9 @@ impl ElasticQp {
             lerp(&mut lambda, &lf);
             lerp(&mut z, &zf);
             match first {
-                Some((_, block)) if blocks < MAX_BLOCKS => {
+                Some((_, block)) if active.len() - face_len < MAX_BLOCKS => {
                     on_face[block.index] = true;
                     active.push(block);
-                    blocks += 1;
                 }
                 _ => break,
             }
@@ -280,8 +279,8 @@ impl ElasticQp {
                 a.target
             };
         }
-        let solve = |x: &mut Mat<f64>| {
-            let mut mem = MemBuffer::new(lu.symbolic().solve_in_place_scratch::<f64>(1, Par::Seq));
+        let mut mem = MemBuffer::new(lu.symbolic().solve_in_place_scratch::<f64>(1, Par::Seq));
+        let mut solve = |x: &mut Mat<f64>| {
             lu.solve_in_place_with_conj(Conj::No, x.as_mut(), Par::Seq, MemStack::new(&mut mem));
         };
         let mut x = rhs.clone();
@@ -435,7 +434,7 @@ impl FaceKkt {
                 // row (a free final time touches every defect) makes dense: there the
                 // simplicial LU, which finds the fill as it goes, is 10× faster (Goddard HS
                 // N = 400). Without one, faer's heuristic still picks the simplicial LU, but
-                // the supernodal one is faster (lifting HS N = 25: 31 s against 38 s).
+                // the supernodal one is faster (it made the whole lifting solve 20 % faster).
                 let dim = a.ncols();
                 let dense = (0..dim).any(|j| a.row_idx_of_col_raw(j).len() > dense_len(dim));
                 let params = LuSymbolicParams {

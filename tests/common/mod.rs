@@ -163,3 +163,26 @@ impl Drop for TempDir {
         let _ = std::fs::remove_dir_all(&self.0);
     }
 }
+
+// Snapshot formatting ----------------------------------------------------------------------
+
+/// A length in m as whole mm with its sign (`+0` rather than `-0`).
+pub fn mm(v: f64) -> String {
+    format!("{:+}", (v * 1e3).round() + 0.0)
+}
+
+/// Angles in rad as degrees rounded to `decimals`, comma-separated.
+pub fn degrees(q: &[f64], decimals: i32) -> String {
+    let f = 10f64.powi(decimals);
+    let d: Vec<String> = q
+        .iter()
+        .map(|v| {
+            format!(
+                "{:.*}",
+                decimals as usize,
+                (v.to_degrees() * f).round() / f + 0.0
+            )
+        })
+        .collect();
+    d.join(", ")
+}
