@@ -17,8 +17,9 @@
 //! | u | force per unit mass (control) | m/s² |
 //!
 //! Analytic optimum: u(t) = 6 − 12t, x(t) = 3t² − 2t³, J = 12. It is a convex QP once
-//! transcribed, so one full SQP step would solve it; the SQP's initial step box (1 in scaled
-//! variables) currently splits that step in three, plus the confirming iteration.
+//! transcribed: the SQP's first step is held to its initial step box (1 in scaled variables,
+//! and u(0) = 6), shows the quadratic model and the linearised constraints exact, and the
+//! second, with the box opened fully, lands on the optimum.
 //!
 //! What it taught the solver: nothing broke here; it is the smoke test of the whole chain.
 

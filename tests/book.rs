@@ -388,4 +388,7 @@ fn block_move_meets_its_analytic_optimum() {
     let r = reference::references_of("block_move").next().unwrap();
     let s = reference::solve("block_move", r.method, r.intervals).unwrap();
     assert!(r.rel_diff(&s) <= r.rel_tol, "J = {}", s.objective);
+    // A convex QP once transcribed: the step box's first, box-limited step shows the model
+    // exact, and the second step lands on the optimum.
+    assert!(s.iterations <= 2, "{} iterations", s.iterations);
 }

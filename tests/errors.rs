@@ -704,7 +704,7 @@ fn a_nan_during_the_solve_shortens_the_step_and_names_the_point() {
     assert!(
         first
             .starts_with("the running cost is NaN at t = 0.000000 (collocation point 0) with x = ")
-            && first.contains(", u = -1.4999")
+            && (first.contains(", u = -1.4999") || first.contains(", u = -1.5000"))
             && first.ends_with("; shortening the step"),
         "{:?}",
         rec.warnings

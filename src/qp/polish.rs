@@ -38,6 +38,10 @@ const SYMBOLIC_CACHE: usize = 8;
 fn dense_len(dim: usize) -> usize {
     10 * (dim as f64).sqrt() as usize
 }
+/// Largest first proximal-point correction, relative to the step, that is taken.
+const PROX_PERTURBATION: f64 = 1e-2;
+/// Most proximal-point passes per face solve.
+const PROX_PASSES: usize = 5;
 /// Blocking constraints a face step may add.
 const MAX_BLOCKS: usize = 20;
 /// Active-set corrections tried before the interior-point answer is kept as it is.
@@ -306,6 +310,30 @@ impl ElasticQp {
         let (_, rmax) = residual(&x);
         if rmax.is_nan() || rmax > 1e-10 * scale {
             return None;
+        }
+        // Where every curvature of the face is far above the proximal term δ, it only
+        // perturbs the step (by about δ/curvature), and proximal-point passes remove it: an
+        // exact step on a linear-quadratic problem then lands on its solution. Where δ
+        // matters (flat directions) the first pass is large and is not taken.
+        if q.delta > 0.0 {
+            let norm = |x: &Mat<f64>| (0..n).fold(0.0_f64, |a, j| a.max(x[(j, 0)].abs()));
+            let mut limit = PROX_PERTURBATION * norm(&x);
+            for _ in 0..PROX_PASSES {
+                let mut c = Mat::<f64>::zeros(dim, 1);
+                for j in 0..n {
+                    c[(j, 0)] = q.delta * x[(j, 0)];
+                }
+                solve(&mut c);
+                let size = norm(&c);
+                if !size.is_finite() || size > limit {
+                    break;
+                }
+                x += &c;
+                if size <= 1e-15 * norm(&x) {
+                    break;
+                }
+                limit = 0.1 * size;
+            }
         }
         let d = (0..n).map(|j| x[(j, 0)]).collect();
         let mut lambda = vec![0.0; m];

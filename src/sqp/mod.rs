@@ -186,6 +186,17 @@ fn violation(c: f64, lo: f64, hi: f64) -> f64 {
     (lo - c).max(c - hi).max(0.0)
 }
 
+/// Whether the objective `f` and constraints `c` reached by a step are what its quadratic
+/// model and linearisation predicted, to rounding.
+fn model_is_exact(f: f64, f_model: f64, c: &[f64], c_model: &[f64]) -> bool {
+    const ROUNDING: f64 = 1e-10;
+    let size = c.iter().chain(c_model).fold(1.0_f64, |a, v| a.max(v.abs()));
+    (f - f_model).abs() <= ROUNDING * f.abs().max(f_model.abs()).max(1.0)
+        && c.iter()
+            .zip(c_model)
+            .all(|(a, b)| (a - b).abs() <= ROUNDING * size)
+}
+
 impl<'a> Sqp<'a> {
     fn new(nlp: &'a dyn Nlp, set: &'a SqpSettings) -> Self {
         let (n, m) = (nlp.n(), nlp.m());
@@ -528,12 +539,15 @@ impl<'a> Sqp<'a> {
             // Once the point is stationary to tolerance and only feasibility is left, a firm
             // one stops the Newton steps drifting along nearly flat directions of the
             // Lagrangian (lifting's elbow), each drift making new violation through the
-            // constraints' curvature: at N = 50 that drift took 40 iterations.
-            let prox = if kkt.dual <= self.set.tol && kkt.complementarity <= self.set.tol {
-                FEASIBILITY_PROX
-            } else {
-                (1e-3 * kkt.max()).clamp(1e-10, 1e-6)
-            };
+            // constraints' curvature: at N = 50 that drift took 40 iterations. (Not at the
+            // first iterate: its zero multipliers make any unconstrained-stationary guess,
+            // such as block_move's u = 0, look stationary.)
+            let prox =
+                if iter > 1 && kkt.dual <= self.set.tol && kkt.complementarity <= self.set.tol {
+                    FEASIBILITY_PROX
+                } else {
+                    (1e-3 * kkt.max()).clamp(1e-10, 1e-6)
+                };
             delta = delta.max(prox);
             let g_plain = gq.clone();
             // The unconvexified element values, for the exact mode and the face step.
@@ -884,8 +898,30 @@ impl<'a> Sqp<'a> {
                 };
                 z[j] = if at_true_bound { s.z[j] } else { 0.0 };
             }
+            let model = (a == 1.0 && box_active).then(|| {
+                let hdd = convexify::upper_entries(&self.nlp.structure().elements)
+                    .iter()
+                    .zip(&exact)
+                    .map(|(&(i, j), v)| if i == j { 1.0 } else { 2.0 } * v * s.d[i] * s.d[j])
+                    .sum::<f64>();
+                let mut c = p.c.clone();
+                for (&(row, col), v) in self.nlp.structure().jac.iter().zip(&jv) {
+                    c[row] += v * s.d[col];
+                }
+                (p.f + gd + 0.5 * hdd, c)
+            });
             match self.eval_point(xn, &lam) {
-                Ok(np) => p = np,
+                Ok(np) => {
+                    p = np;
+                    // A box-limited step on which the quadratic model and the linearised
+                    // constraints were exact to rounding (a linear-quadratic problem, such as
+                    // block_move): nothing is gained by trusting the model less than fully.
+                    if let Some((f_model, c_model)) = model
+                        && model_is_exact(p.f, f_model, &p.c, &c_model)
+                    {
+                        trust = self.set.trust_box;
+                    }
+                }
                 // The line search saw finite values there, but not the derivatives: a shorter
                 // step may stay where they are defined.
                 Err(e) if trust > 1e-6 * self.set.trust_box => {
