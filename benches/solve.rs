@@ -304,8 +304,6 @@ fn bench_kkt(c: &mut Criterion) {
         }
     }
     // Whole solves through the setting, on the largest problem that converges quickly.
-    // (Today `faer_kkt` does not reach the QP: `ElasticQp::faer` is never set from it, so
-    // the two cases are the same solve.)
     let tr = Transcription::new(&lifting, Method::HermiteSimpson, 50);
     if converges("lifting/hs-50", &tr) {
         for (faer, label) in [(false, "qdldl"), (true, "faer")] {

@@ -80,6 +80,7 @@ impl Problem for Brachistochrone {
             lower: 0.1,
             upper: 10.0,
             guess: chord_time(),
+            scale: None,
         }
     }
     // ANCHOR_END: horizon

@@ -51,11 +51,16 @@
 //! limit, with complementarity or dual residual stuck). That is the *other* local optimum,
 //! the one the brief documents from the tf = 100 start (1254.6135407), not COPS's
 //! 1255.0586: from the same guess, the SQP's path and IPOPT's (~700 iterations) end in
-//! different basins. Since the SQP polishes its subproblems on their active set, the
-//! mesh-converged references are reached (trapezoidal N = 400 and Hermite–Simpson N = 200,
-//! to 3e-13, ending `Acceptable`), but the default trapezoidal N = 100 still heads for
-//! 1254.6135 and ends there (`Acceptable` after 200 iterations), so the test stays ignored. Proposed: a tf scale from the problem
-//! rather than from the guess.
+//! different basins. What decides the basin is the final time's scale: taken from the guess (1 s), tf
+//! had to travel ~100 scaled units, and its steps, held by the step box, kept the path in
+//! the other basin. With tf scaled by the flight's duration (`scale: Some(100.0)`, a
+//! problem-side choice like y's), trapezoidal N = 100 from the COPS guess converges to
+//! 1255.0586005543, COPS's optimum, in about 165 iterations; trapezoidal N = 400 and
+//! Hermite–Simpson N = 200 reach the mesh-converged references in about 100 and 85 (to
+//! 3e-13, ending `Acceptable`: the dual residual stalls near 1e-7). Not robust to that
+//! choice: a scale of 30 lets the iterates run away (x(tf) → 1e7, `Infeasible`), and from
+//! the robustness study's perturbed guesses the first steps take tf onto its lower bound 0,
+//! where the solve ends `Infeasible` (tests/robustness.rs, `BELOW_FLOOR`).
 
 use crate::run::{self, RunError, SolveOptions};
 use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
@@ -116,6 +121,9 @@ impl Problem for Glider {
             lower: 0.0,
             upper: f64::INFINITY,
             guess: 1.0,
+            // The flight lasts about 100 s; scaled by the guess (1 s), tf would have to move
+            // 100 scaled units and the solve heads for the other local optimum.
+            scale: Some(100.0),
         }
     }
     fn boundary_constraints(&self) -> Vec<Var> {

@@ -104,6 +104,7 @@ impl Problem for Goddard {
             lower: 0.0,
             upper: f64::INFINITY,
             guess: 1.0,
+            scale: None,
         }
     }
     fn boundary_constraints(&self) -> Vec<Var> {

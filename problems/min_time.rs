@@ -68,6 +68,7 @@ impl Problem for MinTime {
             lower: 0.1,
             upper: 10.0,
             guess: 1.0,
+            scale: None,
         }
     }
     fn boundary_constraints(&self) -> Vec<Var> {

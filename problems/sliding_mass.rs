@@ -72,6 +72,7 @@ impl Problem for SlidingMass {
             lower: 0.0,
             upper: 5.0,
             guess: 1.0,
+            scale: None,
         }
     }
     fn boundary_constraints(&self) -> Vec<Var> {

@@ -92,6 +92,10 @@ pub enum Horizon {
         lower: f64,
         upper: f64,
         guess: f64,
+        /// The magnitude tf is scaled by in the NLP (s); `None`: that of the guess. Give it
+        /// when the guess is far from the answer (COPS's glider starts from tf = 1 s and
+        /// flies about 100 s).
+        scale: Option<f64>,
     },
 }
 
@@ -106,6 +110,14 @@ impl Horizon {
         match *self {
             Horizon::Fixed { tf, .. } => tf,
             Horizon::FreeFinal { guess, .. } => guess,
+        }
+    }
+    /// The scale of the free final time: the given one, else the guess's magnitude (at
+    /// least 1e-3); 1 for a fixed one.
+    pub fn tf_scale(&self) -> f64 {
+        match *self {
+            Horizon::Fixed { .. } => 1.0,
+            Horizon::FreeFinal { scale, guess, .. } => scale.unwrap_or(guess.abs().max(1e-3)),
         }
     }
     pub fn is_free(&self) -> bool {
@@ -293,7 +305,15 @@ pub fn check_declarations<P: Problem>(p: &P) -> Result<(), DefinitionError> {
             lower,
             upper,
             guess,
+            scale,
         } => {
+            if let Some(scale) = scale
+                && !(scale.is_finite() && scale > 0.0)
+            {
+                return Err(DefinitionError(format!(
+                    "the free final time has scale {scale}: a scale must be a positive finite number (a typical duration in s)"
+                )));
+            }
             if !t0.is_finite() || lower.is_nan() || upper.is_nan() || !guess.is_finite() {
                 return Err(DefinitionError(format!(
                     "the free final time has t0 = {t0}, bounds [{lower}, {upper}] and guess {guess}: t0 and the guess must be finite and the bounds numbers"
@@ -383,7 +403,10 @@ impl<P: Problem> Problem for Perturbed<'_, P> {
                 lower,
                 upper,
                 guess,
+                scale: given,
             } => {
+                // Relative to the guess, not to tf's scale: the perturbed guesses stay near
+                // the documented one.
                 let scale = guess.abs().max(1e-3);
                 let r = self.numbers(3, 1)[0];
                 let moved = (guess + self.amplitude * scale * r).clamp(lower, upper);
@@ -394,6 +417,7 @@ impl<P: Problem> Problem for Perturbed<'_, P> {
                     lower,
                     upper,
                     guess,
+                    scale: given,
                 }
             }
             h => h,

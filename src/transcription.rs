@@ -1053,7 +1053,7 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
         }
         s.extend(self.parameters.iter().map(Var::effective_scale));
         if self.free {
-            s.push(self.horizon.tf_guess().abs().max(1e-3));
+            s.push(self.horizon.tf_scale());
         }
         s
     }

@@ -90,6 +90,7 @@ impl Problem for Everything {
             lower: 1.0,
             upper: 4.0,
             guess: 2.0,
+            scale: None,
         }
     }
     fn guess(&self) -> Guess {

@@ -280,6 +280,7 @@ enum Fault {
     ZeroScale,
     EmptyHorizon,
     FreeFinalBoundsReversed,
+    FinalTimeScaleZero,
     GuessTooManyStates,
     GuessTooFewControls,
     ParameterGuessLength,
@@ -342,12 +343,21 @@ impl Problem for TestProblem {
                 lower: 3.0,
                 upper: 1.0,
                 guess: 2.0,
+                scale: None,
+            },
+            Fault::FinalTimeScaleZero => Horizon::FreeFinal {
+                t0: 0.0,
+                lower: 1.0,
+                upper: 3.0,
+                guess: 2.0,
+                scale: Some(0.0),
             },
             Fault::FinalTimeGuessOutsideBounds => Horizon::FreeFinal {
                 t0: 0.0,
                 lower: 1.0,
                 upper: 3.0,
                 guess: 5.0,
+                scale: None,
             },
             _ => Horizon::Fixed { t0: 0.0, tf: 2.0 },
         }
@@ -470,6 +480,10 @@ fn bad_problem_definitions() {
         (
             FreeFinalBoundsReversed,
             "the free final time has its lower bound 3 above its upper bound 1".into(),
+        ),
+        (
+            FinalTimeScaleZero,
+            "the free final time has scale 0: a scale must be a positive finite number (a typical duration in s)".into(),
         ),
         (
             GuessTooManyStates,

@@ -166,7 +166,6 @@ fn goddard() {
 }
 
 #[test]
-#[ignore = "from the COPS guess (tf = 1 against ≈ 99) trap N = 100 heads for the other local optimum 1254.6135 rather than COPS's 1255.0586 and ends there (Acceptable, after 200 iterations); the mesh-converged references (trap N = 400, HS N = 200) are reached (book/src/reference-problems.md)"]
 fn glider() {
     let s = solve_and_compare("glider");
     insta::assert_snapshot!(summary(&s, &FRACTIONS, true));

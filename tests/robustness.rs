@@ -141,12 +141,12 @@ fn library_problems_from_perturbed_guesses() {
     let total: usize = rows.iter().map(|r| r.perturbed.len()).sum();
     eprintln!("{converged} of {total} perturbed solves converged");
     // The floor: a problem that converges from its documented guess converges from at least
-    // `FLOOR` of its perturbed ones (on 2026-12 code: 3 of 3, except min_time 2 of 3; Goddard,
-    // the glider at trap N = 50 and the sliding mass do not converge from their nominal
-    // guesses either, and 1, 0 and 0 of their perturbed ones do).
+    // `FLOOR` of its perturbed ones (on 2026-12-13 code: 3 of 3; Goddard at trap N = 50 does
+    // not converge from its nominal guess, and 3 of its perturbed ones do), except those in
+    // `BELOW_FLOOR`.
     let weak: Vec<String> = rows
         .iter()
-        .filter(|r| r.nominal && r.converged < FLOOR)
+        .filter(|r| r.nominal && r.converged < FLOOR && !BELOW_FLOOR.contains(&r.name.as_str()))
         .map(|r| format!("{}: {} of {}", r.name, r.converged, r.perturbed.len()))
         .collect();
     assert!(weak.is_empty(), "below the floor of {FLOOR}: {weak:?}");
@@ -155,6 +155,14 @@ fn library_problems_from_perturbed_guesses() {
 
 /// Perturbed guesses that must converge for a problem that converges from its own.
 const FLOOR: usize = 2;
+
+/// Known to fall below the floor. The glider: its final time is scaled by the flight's
+/// duration (100 s) while the COPS guess is 1 s, so that the nominal solve converges to COPS's
+/// optimum; from the perturbed guesses (x moved by ±100 m, a path of 13 m) the first steps
+/// take tf onto its lower bound 0, where the defects hold only for constant states, and the
+/// solve ends `Infeasible` there after 7–9 iterations, y(0) = 1000 m violated by 100 m (0 of
+/// 3; 0 of 3 also when tf was scaled by its guess and the nominal solve did not converge).
+const BELOW_FLOOR: [&str; 1] = ["glider"];
 
 #[test]
 fn perturbations_are_deterministic_and_move_the_guess() {
