@@ -47,9 +47,12 @@
 //! collapses to 1e-11 and the complementarity stalls at 1.5e-3 (NumericalFailure). What
 //! fixed the trapezoidal solve: multipliers taken back from the augmented subproblem and
 //! polishing Clarabel's answers on their active set; it now converges in 20 iterations to
-//! 1.0128366124, 4.6e-9 from the independent value. Hermite–Simpson N = 400 still stops at
-//! the iteration limit (8.1e-7 from its reference), so the library test, which solves both,
-//! stays ignored.
+//! 1.0128366124, 4.6e-9 from the independent value (18 iterations since the active-set face
+//! step). Hermite–Simpson N = 400 stopped at the iteration limit for a long time (8.1e-7,
+//! then 3.6e-8 from its reference, `Acceptable` after 500 iterations); with the proximal
+//! term's perturbation removed from the face steps it converges, in about 250 iterations
+//! (two minutes) to 1.0128378458, 3.4e-8 from the reference, and the library test solves
+//! both.
 
 use crate::run::{self, RunError, SolveOptions};
 use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};

@@ -153,7 +153,6 @@ fn min_time() {
 }
 
 #[test]
-#[ignore = "trap N = 400 converges (20 iterations, 4.6e-9 from the independent value), but HS N = 400 stops at the iteration limit on the singular arc (8.1e-7 from the independent value); this test solves both"]
 fn goddard() {
     let s = solve_and_compare("goddard");
     // Full thrust at lift-off, none at the end (coasting to the apex), empty tank.
