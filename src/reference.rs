@@ -93,6 +93,7 @@ pub const REFERENCES: &[Reference] = &[
     r("cart_pole", Trap, 100, "independent", "J", 1.0, 58.8967101559, 1e-7, false),
     r("bryson_denham", Hs, 100, "analytic 80/9 (Bryson & Ho)", "J", 1.0, 80.0 / 9.0, 1e-8, true),
     r("bryson_denham", Hs, 50, "analytic 80/9 (Bryson & Ho)", "J", 1.0, 80.0 / 9.0, 1e-8, false),
+    r("bryson_denham", Hs, 200, "analytic 80/9 (Bryson & Ho)", "J", 1.0, 80.0 / 9.0, 1e-8, false),
     r("bryson_denham", Trap, 100, "independent", "J", 1.0, 8.8985994965, 1e-7, false),
     r("sliding_mass", Hs, 50, "analytic (OpenSim Moco)", "tf", 1.0, 0.4, 1e-8, true),
     r("sliding_mass", Trap, 50, "independent", "tf", 1.0, 0.4001600965, 1e-7, false),
