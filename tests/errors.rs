@@ -712,13 +712,13 @@ fn a_nan_during_the_solve_shortens_the_step_and_names_the_point() {
     assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
     let u_star: f64 = 0.1;
     assert!((r.objective - (u_star - 0.1 * u_star.ln())).abs() < 1e-9);
-    // The function, the time and the values of the variables where it failed (the full
-    // step to u ≈ −1.5, up to the subproblem's tolerance), then what the solver did.
+    // The function, the time and the values of the variables where it failed (the full,
+    // polished step to u = −1.5), then what the solver did.
     let first = rec.warnings.first().expect("a warning");
     assert!(
         first
             .starts_with("the running cost is NaN at t = 0.000000 (collocation point 0) with x = ")
-            && (first.contains(", u = -1.4999") || first.contains(", u = -1.5000"))
+            && first.contains(", u = -1.5000")
             && first.ends_with("; shortening the step"),
         "{:?}",
         rec.warnings

@@ -317,6 +317,15 @@ impl<'a> Sqp<'a> {
         Ok(())
     }
 
+    /// `J d` for the scaled Jacobian values `jv`.
+    fn jac_times(&self, jv: &[f64], d: &[f64]) -> Vec<f64> {
+        let mut jd = vec![0.0; self.m];
+        for (&(r, c), v) in self.nlp.structure().jac.iter().zip(jv) {
+            jd[r] += v * d[c];
+        }
+        jd
+    }
+
     fn kkt(
         &self,
         p: &Point,
@@ -899,15 +908,16 @@ impl<'a> Sqp<'a> {
                 z[j] = if at_true_bound { s.z[j] } else { 0.0 };
             }
             let model = (a == 1.0 && box_active).then(|| {
-                let hdd = convexify::upper_entries(&self.nlp.structure().elements)
+                // `exact` holds the values of the P pattern's leading element entries.
+                let hdd = self
+                    .convex
+                    .entries
                     .iter()
                     .zip(&exact)
                     .map(|(&(i, j), v)| if i == j { 1.0 } else { 2.0 } * v * s.d[i] * s.d[j])
                     .sum::<f64>();
-                let mut c = p.c.clone();
-                for (&(row, col), v) in self.nlp.structure().jac.iter().zip(&jv) {
-                    c[row] += v * s.d[col];
-                }
+                let jd = self.jac_times(&jv, &s.d);
+                let c: Vec<f64> = p.c.iter().zip(&jd).map(|(c, jd)| c + jd).collect();
                 (p.f + gd + 0.5 * hdd, c)
             });
             match self.eval_point(xn, &lam) {
@@ -1054,10 +1064,7 @@ impl<'a> Sqp<'a> {
         qp_total: &mut usize,
         observer: &mut dyn Observer,
     ) -> Option<(Vec<f64>, f64, f64)> {
-        let mut jd = vec![0.0; self.m];
-        for (&(r, c), v) in self.nlp.structure().jac.iter().zip(a.j) {
-            jd[r] += v * d[c];
-        }
+        let jd = self.jac_times(a.j, d);
         let c_soc: Vec<f64> = (0..self.m).map(|i| c_trial[i] - jd[i]).collect();
         let args = QpArgs { c: &c_soc, ..*a };
         let s = self.solve_qp(&args, rho, delta, qp_total, observer)?;
