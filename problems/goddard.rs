@@ -48,11 +48,12 @@
 //! fixed the trapezoidal solve: multipliers taken back from the augmented subproblem and
 //! polishing Clarabel's answers on their active set; it now converges in 20 iterations to
 //! 1.0128366124, 4.6e-9 from the independent value (18 iterations since the active-set face
-//! step). Hermite–Simpson N = 400 stopped at the iteration limit for a long time (8.1e-7,
-//! then 3.6e-8 from its reference, `Acceptable` after 500 iterations); with the proximal
-//! term's perturbation removed from the face steps it converges, in about 250 iterations
-//! (two minutes) to 1.0128378458, 3.4e-8 from the reference, and the library test solves
-//! both.
+//! step). Hermite–Simpson N = 400 stops at the iteration limit on the singular arc
+//! (`Acceptable` after 500 iterations, 3.6e-8 from its reference, within the 1e-7 the
+//! library test allows, which solves both). It converged in 253 iterations for a while, but
+//! only because the step box was opened fully after short steps whose model error fell below
+//! a tolerance relative to |f|: a rule meant for linear-quadratic steps, firing at the margin
+//! of rounding.
 
 use crate::run::{self, RunError, SolveOptions};
 use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};

@@ -186,15 +186,19 @@ fn violation(c: f64, lo: f64, hi: f64) -> f64 {
     (lo - c).max(c - hi).max(0.0)
 }
 
-/// Whether the objective `f` and constraints `c` reached by a step are what its quadratic
-/// model and linearisation predicted, to rounding.
-fn model_is_exact(f: f64, f_model: f64, c: &[f64], c_model: &[f64]) -> bool {
+/// Whether the objective `f` and constraints `c` reached by a step from `f0`, `c0` are what
+/// its quadratic model and linearisation predicted, to rounding: the errors relative to the
+/// predicted changes, so that a short step of a nonlinear problem (whose model errors shrink
+/// with its length) does not count.
+fn model_is_exact(
+    (f0, f, f_model): (f64, f64, f64),
+    (c0, c, c_model): (&[f64], &[f64], &[f64]),
+) -> bool {
     const ROUNDING: f64 = 1e-10;
-    let size = c.iter().chain(c_model).fold(1.0_f64, |a, v| a.max(v.abs()));
-    (f - f_model).abs() <= ROUNDING * f.abs().max(f_model.abs()).max(1.0)
-        && c.iter()
-            .zip(c_model)
-            .all(|(a, b)| (a - b).abs() <= ROUNDING * size)
+    let max_abs = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0_f64, |a, x| a.max(x.abs()));
+    let c_change = max_abs(&mut c0.iter().zip(c_model).map(|(a, b)| b - a));
+    let c_error = max_abs(&mut c.iter().zip(c_model).map(|(a, b)| b - a));
+    (f - f_model).abs() <= ROUNDING * (f_model - f0).abs() && c_error <= ROUNDING * c_change
 }
 
 impl<'a> Sqp<'a> {
@@ -918,16 +922,17 @@ impl<'a> Sqp<'a> {
                     .sum::<f64>();
                 let jd = self.jac_times(&jv, &s.d);
                 let c: Vec<f64> = p.c.iter().zip(&jd).map(|(c, jd)| c + jd).collect();
-                (p.f + gd + 0.5 * hdd, c)
+                ((p.f, p.f + gd + 0.5 * hdd), (p.c.clone(), c))
             });
             match self.eval_point(xn, &lam) {
                 Ok(np) => {
                     p = np;
                     // A box-limited step on which the quadratic model and the linearised
                     // constraints were exact to rounding (a linear-quadratic problem, such as
-                    // block_move): nothing is gained by trusting the model less than fully.
-                    if let Some((f_model, c_model)) = model
-                        && model_is_exact(p.f, f_model, &p.c, &c_model)
+                    // block_move or bryson_denham): nothing is gained by trusting the model
+                    // less than fully.
+                    if let Some(((f0, f_model), (c0, c_model))) = model
+                        && model_is_exact((f0, p.f, f_model), (&c0, &p.c, &c_model))
                     {
                         trust = self.set.trust_box;
                     }
