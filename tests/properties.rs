@@ -335,14 +335,6 @@ impl Problem for Lq {
     }
 }
 
-/// The fewest intervals with `dt ‖A‖∞ ≤ 1`.
-fn lq_min_intervals(lq: &Lq) -> usize {
-    let norm = (0..lq.nx)
-        .map(|i| (0..lq.nx).map(|j| lq.a[i * lq.nx + j].abs()).sum::<f64>())
-        .fold(0.0_f64, f64::max);
-    (lq.duration * norm).ceil() as usize
-}
-
 fn lq_strategy() -> impl Strategy<Value = Lq> {
     (1usize..=3, 1usize..=2).prop_flat_map(|(nx, nu)| {
         (
@@ -357,12 +349,9 @@ fn lq_strategy() -> impl Strategy<Value = Lq> {
             0.5..3.0f64,
         )
             .prop_map(move |(a, b, mq, r, s, target, x0, u_max, duration)| {
-                // At most e³ of growth over the horizon: T ‖A‖∞ ≤ 3 (see
-                // `nearly_singular_trapezoidal_lq_is_feasible` for what larger growth does).
-                let norm = (0..nx)
-                    .map(|i| (0..nx).map(|j| a[i * nx + j].abs()).sum::<f64>())
-                    .fold(0.0_f64, f64::max);
-                let duration = duration.min(3.0 / norm.max(1e-3));
+                // No condition on the growth or the mesh: T ‖A‖∞ reaches 13, and a coarse
+                // trapezoidal step of an unstable A can be nearly singular (see
+                // `nearly_singular_trapezoidal_lq_is_feasible`).
                 // Q = MᵀM + 0.1 I: symmetric positive definite.
                 let mut q = vec![0.0; nx * nx];
                 for i in 0..nx {
@@ -509,12 +498,9 @@ fn clarabel_lq(lq: &Lq, intervals: usize) -> (f64, Vec<f64>) {
 }
 
 proptest! {
-    #![proptest_config(cases(40))]
+    #![proptest_config(cases(200))]
     #[test]
     fn random_lq_problems_agree_with_clarabel(lq in lq_strategy(), intervals in 2usize..=8) {
-        // A mesh fine enough for the dynamics (dt ‖A‖∞ ≤ 1): with dt λ(A)/2 near 1 the
-        // trapezoidal step is nearly singular and the states grow by 40× an interval.
-        let intervals = intervals.max(lq_min_intervals(&lq));
         let tr = Transcription::new(&lq, Method::Trapezoidal, intervals);
         let r = sqp::solve(&tr, &quiet(), &mut Silent);
         prop_assert_eq!(r.status, SqpStatus::Converged, "{:?}: {}", lq, r.message);
@@ -703,17 +689,15 @@ fn the_valid_file_parses() {
     assert_eq!(p, LiftingParams::default());
 }
 
-/// Found by `random_lq_problems_agree_with_clarabel` before its growth and mesh conditions:
+/// Found by `random_lq_problems_agree_with_clarabel` (which once needed conditions on the
+/// growth and the mesh to pass):
 /// an uncontrolled (B = 0) unstable linear system whose trapezoidal step is nearly singular
-/// (dt λ_max(A) / 2 = 0.955), so the states grow ~40× per interval to ~1e5. The constraints
-/// are linear and have a unique solution, which Clarabel finds; the SQP ends `Infeasible`
-/// ("the constraints' violation cannot be reduced from this point even at the largest
-/// penalty") after a few iterations. A milder case fails the same way (B = 0,
-/// A = [0.686, −1.391; −0.608, 1.152], T = 2.97, N = 7: growth ~400). Ignored until the SQP
-/// handles it: its infeasibility test fires on consistent linear constraints whose solution
-/// is large compared with the variable scales.
+/// (dt λ_max(A) / 2 = 0.955), so the states grow ~40× per interval to ~1e5, far outside the
+/// step box, and the multipliers exceed the largest penalty. The SQP once reported it
+/// `Infeasible`; it now takes the objective-free feasibility steps at the largest penalty,
+/// grows the box past `trust_box` while the model is exact, and ends with the subproblem
+/// without slacks, whose multipliers are not bounded by a penalty.
 #[test]
-#[ignore = "SQP bug: a feasible, badly scaled linear-quadratic problem is reported Infeasible (src/sqp/ is being reworked)"]
 fn nearly_singular_trapezoidal_lq_is_feasible() {
     let lq = Lq {
         nx: 2,

@@ -6,8 +6,8 @@
 //! (c) an infeasible NLP: `Infeasible`, with the violated constraint named;
 //! (d) an NLP undefined in part of the space: the line search shortens the step;
 //! (e) the iteration limit: `IterationLimit` with the last iterate;
-//! and bound multipliers' signs, redundant equalities, and (ignored until fixed) a known
-//! defect of the reported bound multipliers.
+//! and bound multipliers' signs, redundant equalities, and a guard against a former defect
+//! of the reported bound multipliers.
 
 mod common;
 
@@ -509,7 +509,7 @@ fn redundant_equalities_do_not_break_the_subproblem() {
     );
 }
 
-// Known defects ---------------------------------------------------------------------------
+// Former defects --------------------------------------------------------------------------
 
 /// The reported bound multipliers of variables without bounds must be zero, and at a
 /// `Converged` point the Lagrangian gradient without them must be small.

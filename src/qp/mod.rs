@@ -13,6 +13,7 @@
 //! The sparsity pattern is built once; each iteration only refills values, and the Clarabel
 //! solver is kept alive across iterations (data updates keep its symbolic factorisation).
 
+mod consistent;
 mod polish;
 
 use clarabel::algebra::CscMatrix;
@@ -144,6 +145,8 @@ pub struct ElasticQp {
     avals: Vec<f64>,
     /// Polishing's KKT assembly and factorisation (built by the first polish).
     face_kkt: Option<polish::FaceKkt>,
+    /// The same subproblem without slacks.
+    consistent: consistent::ConsistentQp,
 }
 
 impl ElasticQp {
@@ -215,6 +218,7 @@ impl ElasticQp {
             pvals: Vec::new(),
             avals: Vec::new(),
             face_kkt: None,
+            consistent: consistent::ConsistentQp::new(n, hess, jac, cl, cu),
         }
     }
 
@@ -234,6 +238,15 @@ impl ElasticQp {
     /// Forgets the Clarabel solver so that the next solve sets it up afresh.
     pub fn reset(&mut self) {
         self.solver = None;
+        self.consistent.reset();
+    }
+
+    /// Solves the subproblem without slacks (ρ is not used): Clarabel's answer, whatever its
+    /// status — `PrimalInfeasible` when the linearisation is inconsistent within the bounds.
+    /// `None` if Clarabel refuses the data.
+    pub fn solve_consistent(&mut self, q: &QpData) -> Option<QpSolution> {
+        let settings = self.settings(q.tol);
+        self.consistent.solve(q, settings)
     }
 
     fn settings(&self, tol: f64) -> DefaultSettings<f64> {
@@ -384,5 +397,55 @@ mod tests {
         };
         let s = qp.solve(&tight).unwrap();
         assert!((s.s[0] - 0.8).abs() < 1e-6, "{:?}", s.s);
+    }
+
+    #[test]
+    fn consistent_qp_matches_the_elastic_one_and_reports_inconsistency() {
+        // min ½(d0² + d1²) + d1  s.t.  d0 + d1 = 1,  d0 − d1 ≤ 0.5,  |d| ≤ 10. On the line
+        // alone the minimiser is (1, 0), which violates the inequality, so it is active:
+        // d = (¾, ¼), and 0 = d + g + λ (1, 1) + μ (1, −1) gives λ = −1, μ = ¼.
+        let cl = [0.0, f64::NEG_INFINITY];
+        let cu = [0.0, 0.5];
+        let jac = [(0, 0), (0, 1), (1, 0), (1, 1)];
+        let mut qp = ElasticQp::new(2, 2, &[(0, 0), (1, 1)], &jac, &cl, &cu);
+        let data = QpData {
+            h: &[1.0, 1.0],
+            g: &[0.0, 1.0],
+            j: &[1.0, 1.0, 1.0, -1.0],
+            c: &[-1.0, 0.0],
+            cl: &cl,
+            cu: &cu,
+            lb: &[-10.0, -10.0],
+            ub: &[10.0, 10.0],
+            rho: 100.0,
+            delta: 0.0,
+            tol: 1e-10,
+        };
+        let e = qp.solve(&data).unwrap();
+        let c = qp.solve_consistent(&data).unwrap();
+        assert_eq!(c.status, SolverStatus::Solved);
+        for (x, y) in [(&c.d, &e.d), (&c.lambda, &e.lambda)] {
+            assert!(
+                x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-7),
+                "{x:?} {y:?}"
+            );
+        }
+        assert!((c.d[0] - 0.75).abs() < 1e-8 && (c.d[1] - 0.25).abs() < 1e-8);
+        assert!((c.lambda[0] + 1.0).abs() < 1e-7 && (c.lambda[1] - 0.25).abs() < 1e-7);
+        // A box that cuts the equality off: Clarabel proves it, the elastic form uses slacks.
+        let tight = QpData {
+            lb: &[-0.1, -0.1],
+            ub: &[0.1, 0.1],
+            ..data
+        };
+        let c = qp.solve_consistent(&tight).unwrap();
+        assert!(
+            matches!(
+                c.status,
+                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+            ),
+            "{:?}",
+            c.status
+        );
     }
 }

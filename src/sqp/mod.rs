@@ -150,6 +150,8 @@ const STALL_VIOLATION: f64 = 1e-2;
 const FACE_MAX_SHIFT: f64 = 1e-2;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
+/// Largest slack of an elastic subproblem that still counts as consistent.
+const CONSISTENT_SLACK: f64 = 1e-9;
 
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
@@ -469,6 +471,7 @@ impl<'a> Sqp<'a> {
         let mut best: Option<Best> = None;
         let mut thetas: Vec<f64> = Vec::new();
         let mut iter = 0;
+        let (mut try_consistent, mut degenerate) = (true, false);
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
             let log = IterationLog {
@@ -635,9 +638,36 @@ impl<'a> Sqp<'a> {
                 ub: &ub,
                 tol: qp_tol,
             };
-            let first = match trial {
-                Some(t) => Some(t),
-                None => self.solve_qp(&qp_args, rho, &mut delta, &mut qp_total, observer),
+            // The subproblem without slacks first, when the last one was consistent (or the
+            // penalty is at its largest): then it is the SQP step at a fraction of the elastic
+            // form's cost. Its step is the elastic one only while ρ exceeds its multipliers.
+            // When they do not, although the elastic subproblem needed no slack, the
+            // multipliers are not unique (Goddard's singular arc): the interior point method
+            // then takes twice the iterations of the elastic form and the SQP a different
+            // path, so this solve gives its turn to the elastic form for good — except at the
+            // largest ρ, where the multipliers of a badly scaled problem can exceed any
+            // penalty.
+            let attempt =
+                trial.is_none() && ((try_consistent && !degenerate) || rho >= self.set.rho_max);
+            let mut consistent = None;
+            if attempt && let Some(c) = self.qp.solve_consistent(&qp_args.data(rho, delta)) {
+                qp_total += c.iterations as usize;
+                if matches!(c.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+                    let lmax = c.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                    if lmax < rho || rho >= self.set.rho_max {
+                        consistent = Some(c);
+                    } else {
+                        degenerate = true;
+                    }
+                }
+            }
+            // (After an inconsistent one, the next attempt waits for an elastic subproblem
+            // that needed no slack.)
+            try_consistent = consistent.is_some();
+            let inconsistent = attempt && consistent.is_none();
+            let first = match (trial, consistent) {
+                (Some(t), _) | (None, Some(t)) => Some(t),
+                (None, None) => self.solve_qp(&qp_args, rho, &mut delta, &mut qp_total, observer),
             };
             let Some(mut s) = first else {
                 // A smaller box bounds the subproblem and often makes it tractable again.
@@ -653,6 +683,7 @@ impl<'a> Sqp<'a> {
                 break;
             };
             let mut slack: f64 = s.s.iter().sum();
+            try_consistent |= !inconsistent && s.s.iter().all(|&v| v <= CONSISTENT_SLACK);
             if slack > 1e-3 * viol0 && viol0 > self.set.tol && rho < self.set.rho_max {
                 // The best reduction of the linearised violation any penalty could give,
                 // from the subproblem at the largest penalty.
@@ -691,12 +722,28 @@ impl<'a> Sqp<'a> {
                     }
                 }
             }
+            // At the largest penalty the objective can still outweigh feasibility (a badly
+            // scaled problem whose multipliers exceed any penalty): then the step of the
+            // subproblem without objective, which reduces the linearised violation as far as
+            // the bounds and the box allow, is taken instead, and the multipliers are kept.
+            // It also tells a problem that is infeasible from one that is only expensive.
+            let mut feasibility = false;
+            if rho >= self.set.rho_max
+                && viol0 > self.set.tol
+                && viol0 - slack < 0.5 * viol0
+                && let Some(sf) = self.feasibility_qp(&qp_args, delta, &mut qp_total, observer)
+                && viol0 - slack < 0.1 * (viol0 - sf.s.iter().sum::<f64>())
+            {
+                slack = sf.s.iter().sum();
+                s = sf;
+                feasibility = true;
+            }
             // Refine the interior-point answer on its active set (not for an unverified
             // Hessian: on a face where it is indefinite the exact KKT point is a saddle). On
             // that face the augmented term is constant, so the plain Hessian and gradient
             // give the same step, better conditioned, and the true multipliers.
             let mut polished = false;
-            if !matches!(convexity, convexify::Convexity::Unverified(_)) {
+            if !feasibility && !matches!(convexity, convexify::Convexity::Unverified(_)) {
                 let h_face = self.convex.without_augmentation(&h);
                 let face = QpArgs {
                     h: &h_face,
@@ -713,7 +760,7 @@ impl<'a> Sqp<'a> {
             // the Newton step wherever it is positive definite on that face, perhaps after
             // a small shift δ; the step is kept if it solves the exact subproblem on that
             // face: multipliers of the right signs, everything else feasible.
-            if convexity == convexify::Convexity::Clamped {
+            if !feasibility && convexity == convexify::Convexity::Clamped {
                 let ymax = s
                     .lambda
                     .iter()
@@ -752,17 +799,14 @@ impl<'a> Sqp<'a> {
             if kkt.primal > self.set.tol && viol0 - slack <= 1e-6 * viol0 && !box_active {
                 // No linearised progress even at the largest penalty: no step can reduce the
                 // violation locally.
+                // (At the largest penalty the subproblem without objective was solved above.)
                 let stuck = rho >= self.set.rho_max
-                    || match self.solve_qp(
-                        &qp_args,
-                        self.set.rho_max,
-                        &mut delta,
-                        &mut qp_total,
-                        observer,
-                    ) {
-                        Some(s2) => viol0 - s2.s.iter().sum::<f64>() <= 1e-6 * viol0,
-                        None => true,
-                    };
+                    || self
+                        .feasibility_qp(&qp_args, delta, &mut qp_total, observer)
+                        .is_none_or(|sf| {
+                            let fmax = sf.d.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                            viol0 - sf.s.iter().sum::<f64>() <= 1e-6 * viol0 && fmax < 0.99 * trust
+                        });
                 if stuck {
                     status = SqpStatus::Infeasible;
                     message = "the constraints' violation cannot be reduced from this point even at the largest penalty: the problem is (locally) infeasible; see the most violated constraints".into();
@@ -870,7 +914,7 @@ impl<'a> Sqp<'a> {
             // next linearisation is trusted about as far as the last one deserved.
             if a == 1.0 {
                 if box_active {
-                    trust = (trust * 4.0).min(self.set.trust_box);
+                    trust = (trust * 4.0).min(self.set.trust_box).max(trust);
                 }
             } else {
                 trust = (a * dmax).max(0.1 * trust);
@@ -878,13 +922,18 @@ impl<'a> Sqp<'a> {
             // The subproblem's multipliers are the best estimate whatever the step length:
             // blending with old ones after a short step would keep a stale Hessian.
             let (lam_before, z_before) = (lam.clone(), z.clone());
+            if feasibility {
+                // Those of a subproblem without objective say nothing of the Lagrangian.
+                s.lambda.copy_from_slice(&lam);
+                s.z.copy_from_slice(&z);
+            }
             lam.copy_from_slice(&s.lambda);
             // With the augmented term the subproblem's multipliers are shifted by its
             // gradient, μ w (c + J d − target) on the weighed rows and μ d on held bounds; the
             // multipliers of the linearised constraints are the sum. Without this shift the
             // small residuals Clarabel leaves, times a large μ, show up as dual infeasibility.
             if let (false, convexify::Convexity::Exact(mu) | convexify::Convexity::Unverified(mu)) =
-                (polished, convexity)
+                (polished || feasibility, convexity)
             {
                 let mut r: Vec<f64> = resid.iter().map(|v| v.unwrap_or(0.0)).collect();
                 for (&(row, col), v) in self.nlp.structure().jac.iter().zip(&jv) {
@@ -934,7 +983,9 @@ impl<'a> Sqp<'a> {
                     if let Some(((f0, f_model), (c0, c_model))) = model
                         && model_is_exact((f0, p.f, f_model), (&c0, &p.c, &c_model))
                     {
-                        trust = self.set.trust_box;
+                        // (Beyond `trust_box` too: the solution of a badly scaled linear-quadratic
+                        // problem can lie far outside it.)
+                        trust = (10.0 * trust).max(self.set.trust_box);
                     }
                 }
                 // The line search saw finite values there, but not the derivatives: a shorter
@@ -1052,6 +1103,27 @@ impl<'a> Sqp<'a> {
             }
         }
         None
+    }
+
+    /// The subproblem without objective at the largest penalty: the step that reduces the
+    /// linearised violation most within the bounds and the box. An LP but for a proximal
+    /// term of at least 1e-6, since the objective's curvature too can outweigh the penalty.
+    fn feasibility_qp(
+        &mut self,
+        a: &QpArgs,
+        delta: f64,
+        qp_total: &mut usize,
+        observer: &mut dyn Observer,
+    ) -> Option<QpSolution> {
+        let zero_g = vec![0.0; self.n];
+        let zero_h = vec![0.0; a.h.len()];
+        let fa = QpArgs {
+            h: &zero_h,
+            g: &zero_g,
+            ..*a
+        };
+        let mut fdelta = delta.max(1e-6);
+        self.solve_qp(&fa, self.set.rho_max, &mut fdelta, qp_total, observer)
     }
 
     /// Re-solves the QP with the constraints shifted by their curvature along `d`, so that

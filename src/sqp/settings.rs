@@ -15,7 +15,8 @@ pub struct SqpSettings {
     pub rho_init: f64,
     /// Largest penalty before a persistent violation is declared infeasible.
     pub rho_max: f64,
-    /// Largest half-width of the step box in scaled variables.
+    /// Largest half-width of the step box in scaled variables, but for steps on which the
+    /// quadratic model was exact (a linear-quadratic problem), which grow it tenfold each.
     pub trust_box: f64,
     /// Half-width of the step box at the first iteration (it adapts to accepted steps).
     pub initial_trust_box: f64,
