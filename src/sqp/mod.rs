@@ -472,6 +472,8 @@ impl<'a> Sqp<'a> {
         let mut thetas: Vec<f64> = Vec::new();
         let mut iter = 0;
         let (mut try_consistent, mut degenerate) = (true, false);
+        let mut z_qp = vec![0.0; self.n];
+        let (mut warm_wait, mut warm_fails) = (0usize, 0u32);
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
             let log = IterationLog {
@@ -638,7 +640,51 @@ impl<'a> Sqp<'a> {
                 ub: &ub,
                 tol: qp_tol,
             };
-            // The subproblem without slacks first, when the last one was consistent (or the
+            // First of all, when the last subproblem was consistent: its active set (and the
+            // multipliers) as the start of the polishing passes. They often settle on this
+            // subproblem's KKT point, which then costs a few sparse factorisations instead of
+            // an interior-point solve (lifting N = 50: 37 of 67). The subproblem is strictly
+            // convex, so the point is the one Clarabel and polishing would have found. After k
+            // failures in a row the next attempt waits k iterations (up to 4): where the
+            // active set keeps changing (the glider) failed passes cost more than they save.
+            warm_wait = warm_wait.saturating_sub(1);
+            let warm = if trial.is_none()
+                && try_consistent
+                && iter > 1
+                && warm_wait == 0
+                && !matches!(convexity, convexify::Convexity::Unverified(_))
+            {
+                let h_face = self.convex.without_augmentation(&h);
+                let face = QpArgs {
+                    h: &h_face,
+                    g: &g,
+                    ..qp_args
+                };
+                let start = QpSolution {
+                    d: vec![0.0; self.n],
+                    s: vec![0.0; self.m],
+                    lambda: lam.clone(),
+                    z: z_qp.clone(),
+                    iterations: 0,
+                    status: SolverStatus::Solved,
+                };
+                // (With multipliers above ρ the elastic step would be another one.)
+                let w = self.qp.polish(&face.data(rho, prox), &start).filter(|w| {
+                    let lmax = w.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+                    lmax < rho || rho >= self.set.rho_max
+                });
+                if w.is_some() {
+                    warm_fails = 0;
+                } else {
+                    warm_fails = (warm_fails + 1).min(4);
+                    warm_wait = warm_fails as usize;
+                }
+                w
+            } else {
+                None
+            };
+            let warm_used = warm.is_some();
+            // Next, the subproblem without slacks, when the last one was consistent (or the
             // penalty is at its largest): then it is the SQP step at a fraction of the elastic
             // form's cost. Its step is the elastic one only while ρ exceeds its multipliers.
             // When they do not, although the elastic subproblem needed no slack, the
@@ -647,8 +693,9 @@ impl<'a> Sqp<'a> {
             // path, so this solve gives its turn to the elastic form for good — except at the
             // largest ρ, where the multipliers of a badly scaled problem can exceed any
             // penalty.
-            let attempt =
-                trial.is_none() && ((try_consistent && !degenerate) || rho >= self.set.rho_max);
+            let attempt = trial.is_none()
+                && warm.is_none()
+                && ((try_consistent && !degenerate) || rho >= self.set.rho_max);
             let mut consistent = None;
             if attempt && let Some(c) = self.qp.solve_consistent(&qp_args.data(rho, delta)) {
                 qp_total += c.iterations as usize;
@@ -663,9 +710,9 @@ impl<'a> Sqp<'a> {
             }
             // (After an inconsistent one, the next attempt waits for an elastic subproblem
             // that needed no slack.)
-            try_consistent = consistent.is_some();
+            try_consistent = consistent.is_some() || warm_used;
             let inconsistent = attempt && consistent.is_none();
-            let first = match (trial, consistent) {
+            let first = match (trial, warm.or(consistent)) {
                 (Some(t), _) | (None, Some(t)) => Some(t),
                 (None, None) => self.solve_qp(&qp_args, rho, &mut delta, &mut qp_total, observer),
             };
@@ -742,8 +789,11 @@ impl<'a> Sqp<'a> {
             // Hessian: on a face where it is indefinite the exact KKT point is a saddle). On
             // that face the augmented term is constant, so the plain Hessian and gradient
             // give the same step, better conditioned, and the true multipliers.
-            let mut polished = false;
-            if !feasibility && !matches!(convexity, convexify::Convexity::Unverified(_)) {
+            let mut polished = warm_used;
+            if !warm_used
+                && !feasibility
+                && !matches!(convexity, convexify::Convexity::Unverified(_))
+            {
                 let h_face = self.convex.without_augmentation(&h);
                 let face = QpArgs {
                     h: &h_face,
@@ -952,6 +1002,7 @@ impl<'a> Sqp<'a> {
             }
             // A multiplier of the step box is not a bound multiplier of the NLP: keeping it
             // would cancel the dual residual and report a box-limited step as converged.
+            z_qp.copy_from_slice(&s.z);
             for j in 0..self.n {
                 let at_true_bound = if s.z[j] > 0.0 {
                     xu[j] - p.xs[j] <= trust
