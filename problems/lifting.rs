@@ -375,10 +375,9 @@ impl Lifting {
     }
 
     // ANCHOR: clearance
-    /// The collision margin of body point `(frame, offset)` against the box held at the wrist:
-    /// positive outside the box.
-    pub fn clearance<D: Scalar>(&self, q: &[D], wrist: [D; 2], frame: usize, offset: f64) -> D {
-        let p = self.chain.point(q, frame, offset);
+    /// The collision margin of body point `p` against the box held at the wrist: positive
+    /// outside the box.
+    pub fn clearance<D: Scalar>(&self, p: [D; 2], wrist: [D; 2]) -> D {
         let x_e = wrist[0] - self.params.box_depth / 2.0;
         let (top, bot) = (wrist[1], wrist[1] - self.params.box_height);
         let k = COLLISION_SHARPNESS;
@@ -533,8 +532,8 @@ impl Problem for Lifting {
         }
         g[ELEVATING] = self.chain.point_velocity(q, qd, WRIST, 0.0)[1];
         let wrist = self.chain.point(q, WRIST, 0.0);
-        for (i, &(frame, off)) in self.points.iter().enumerate() {
-            g[6 + i] = self.clearance(q, wrist, frame, off);
+        for (i, p) in self.chain.points(q, &self.points).into_iter().enumerate() {
+            g[6 + i] = self.clearance(p, wrist);
         }
     }
 

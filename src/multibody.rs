@@ -533,8 +533,23 @@ impl PlanarChain {
 
     /// The point at `offset` along the x axis of `frame`.
     pub fn point<D: Scalar>(&self, q: &[D], frame: usize, offset: f64) -> [D; 2] {
-        let f = self.frames(q)[frame];
-        add(f.origin, scale(unit(f.phi), c(offset)))
+        self.points(q, &[(frame, offset)])[0]
+    }
+
+    /// The points `(frame, offset)`, from one evaluation of the frames and one axis per frame:
+    /// for many points on a few segments (collision samples) this is the cost of a few points,
+    /// the more so with hyper-dual numbers, whose sine and cosine are dear.
+    pub fn points<D: Scalar>(&self, q: &[D], points: &[(usize, f64)]) -> Vec<[D; 2]> {
+        let frames = self.frames(q);
+        let mut axes: Vec<Option<[D; 2]>> = vec![None; frames.len()];
+        points
+            .iter()
+            .map(|&(frame, offset)| {
+                let f = frames[frame];
+                let axis = *axes[frame].get_or_insert_with(|| unit(f.phi));
+                add(f.origin, scale(axis, c(offset)))
+            })
+            .collect()
     }
 
     /// Velocity of the point at `offset` along the x axis of `frame`.
@@ -739,6 +754,32 @@ mod tests {
         let mut b = Body::new("rod", 1, 2.0, 0.3, 0.05);
         b.load = load;
         PlanarChain::new(vec![DhRow::revolute(0.0, 0.0, 0.0, 0.0)], vec![b], 9.81).unwrap()
+    }
+
+    #[test]
+    fn points_match_the_dh_product() {
+        let ch = PlanarChain::new(
+            vec![
+                DhRow::revolute(0.0, 0.0, 0.0, 0.3),
+                DhRow::revolute(PI, 0.8, 0.0, 0.0),
+                DhRow::revolute(0.0, 0.5, 0.0, -0.2),
+            ],
+            vec![Body::point_mass("m", 3, 1.0, 0.4)],
+            9.81,
+        )
+        .unwrap();
+        let q = [0.4, -1.1, 2.3];
+        let pts = [(1, 0.0), (2, 0.25), (1, 0.6), (3, 0.4), (2, -0.1)];
+        let t = ch.dh_transforms(&q);
+        for (&(frame, off), p) in pts.iter().zip(ch.points(&q, &pts)) {
+            let m = &t[frame];
+            let expect = [m[0][0] * off + m[0][3], m[1][0] * off + m[1][3]];
+            assert!(
+                (p[0] - expect[0]).abs() < 1e-14 && (p[1] - expect[1]).abs() < 1e-14,
+                "{p:?} vs {expect:?} at frame {frame}, offset {off}"
+            );
+            assert_eq!(ch.point(&q, frame, off), p);
+        }
     }
 
     #[test]

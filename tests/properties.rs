@@ -476,9 +476,11 @@ fn clarabel_lq(lq: &Lq, intervals: usize) -> (f64, Vec<f64>) {
     }
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
-        .tol_gap_abs(1e-10)
-        .tol_gap_rel(1e-10)
-        .tol_feas(1e-10)
+        // (Tight: at 1e-10 its answers were off by 3e-4 in weakly weighted controls, where
+        // predyn's polished ones had the lower objective.)
+        .tol_gap_abs(1e-13)
+        .tol_gap_rel(1e-13)
+        .tol_feas(1e-13)
         .build()
         .unwrap();
     let mut solver = DefaultSolver::new(&pm, &c, &am, &rhs, &cones, settings).unwrap();
@@ -721,5 +723,38 @@ fn nearly_singular_trapezoidal_lq_is_feasible() {
     let r = sqp::solve(&tr, &quiet(), &mut Silent);
     let (obj, _) = clarabel_lq(&lq, 3);
     assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
+    assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));
+}
+
+/// Found by `random_lq_problems_agree_with_clarabel` at 3000 cases: a solved point (objective
+/// 1.4e9, multipliers ~1e3 in scaled units) whose complementarity stayed at 1.4e-8 because
+/// it counted the equality rows' λ·|c − cl|, a violation at rounding level times those
+/// multipliers; the solve ran into the iteration limit (`Acceptable`). Complementarity now
+/// leaves equalities to the primal residual.
+#[test]
+fn badly_scaled_lq_meets_the_tolerance() {
+    let lq = Lq {
+        nx: 2,
+        nu: 1,
+        a: vec![
+            1.3755814652910463,
+            -1.0120304787887602,
+            -1.0134182134804817,
+            0.36849664556895273,
+        ],
+        b: vec![0.0, -1.1804484231453025],
+        q: vec![0.1, 0.0, 0.0, 0.1],
+        r: vec![0.1],
+        s: vec![0.09935574902018042, 3.9084243737977813],
+        target: vec![0.0, 0.0],
+        x0: vec![1.4192017472532032, -1.1236272724124925],
+        u_max: Some(0.3),
+        duration: 2.782196566980786,
+    };
+    let tr = Transcription::new(&lq, Method::Trapezoidal, 3);
+    let r = sqp::solve(&tr, &quiet(), &mut Silent);
+    let (obj, _) = clarabel_lq(&lq, 3);
+    assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
+    assert!(r.iterations <= 20, "{} iterations", r.iterations);
     assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));
 }

@@ -139,8 +139,9 @@ impl Problem for LiftingPaper {
             g[j] = tau[j] - id[j];
         }
         let wrist = self.lift.chain.point(q, WRIST, 0.0);
-        for (i, &(frame, off)) in self.lift.points.iter().enumerate() {
-            g[5 + i] = self.lift.clearance(q, wrist, frame, off);
+        let chain = &self.lift.chain;
+        for (i, p) in chain.points(q, &self.lift.points).into_iter().enumerate() {
+            g[5 + i] = self.lift.clearance(p, wrist);
         }
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {

@@ -16,7 +16,7 @@
 //! cut off by the step box) Clarabel reports it infeasible and the caller falls back to the
 //! elastic form.
 
-use super::{Pattern, QpData, QpSolution};
+use super::{Pattern, QpData, QpSolution, push_bound_values, set_bound_rhs};
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 
 pub(super) struct ConsistentQp {
@@ -125,10 +125,7 @@ impl ConsistentQp {
                 av.push(-v);
             }
         }
-        for _ in 0..n {
-            av.push(1.0);
-            av.push(-1.0);
-        }
+        push_bound_values(n, &mut av);
         let mut avals = Vec::new();
         self.a_pat.gather(&av, &mut avals);
         let mut b = vec![0.0; self.m_a];
@@ -144,10 +141,7 @@ impl ConsistentQp {
             }
         }
         let bound0 = self.m_a - 2 * n;
-        for j in 0..n {
-            b[bound0 + 2 * j] = q.ub[j];
-            b[bound0 + 2 * j + 1] = -q.lb[j];
-        }
+        set_bound_rhs(q, &mut b[bound0..]);
         if let Some(s) = self.solver.as_mut() {
             let updated = s.update_settings(settings).is_ok()
                 && s.update_P(&pvals).is_ok()

@@ -87,6 +87,22 @@ impl Pattern {
     }
 }
 
+/// The values of the step-bound rows `d ≤ ub`, `−d ≤ −lb` of A, two per variable.
+fn push_bound_values(n: usize, av: &mut Vec<f64>) {
+    for _ in 0..n {
+        av.push(1.0);
+        av.push(-1.0);
+    }
+}
+
+/// The right-hand sides of the step-bound rows, in the order of [`push_bound_values`].
+fn set_bound_rhs(q: &QpData, b: &mut [f64]) {
+    for (j, (lb, ub)) in q.lb.iter().zip(q.ub).enumerate() {
+        b[2 * j] = *ub;
+        b[2 * j + 1] = -lb;
+    }
+}
+
 /// What one QP solve returned.
 #[derive(Clone, Debug)]
 pub struct QpSolution {
@@ -291,10 +307,7 @@ impl ElasticQp {
             let rows = 1 + self.up_row[i].is_some() as usize + self.lo_row[i].is_some() as usize;
             av.extend(std::iter::repeat_n(-1.0, rows));
         }
-        for _ in 0..n {
-            av.push(1.0);
-            av.push(-1.0);
-        }
+        push_bound_values(n, &mut av);
         let mut avals = std::mem::take(&mut self.avals);
         self.a_pat.gather(&av, &mut avals);
         let mut qv: Vec<f64> = q.g.to_vec();
@@ -309,10 +322,7 @@ impl ElasticQp {
             }
         }
         let bound0 = self.m_a - 2 * n;
-        for j in 0..n {
-            b[bound0 + 2 * j] = q.ub[j];
-            b[bound0 + 2 * j + 1] = -q.lb[j];
-        }
+        set_bound_rhs(q, &mut b[bound0..]);
         let settings = self.settings(q.tol);
         let reuse = self.solver.is_some();
         if reuse {

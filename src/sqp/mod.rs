@@ -355,7 +355,9 @@ impl<'a> Sqp<'a> {
         let s_d = nmult.max(100.0) / 100.0;
         let dual = r.iter().fold(0.0_f64, |a, v| a.max(v.abs())) / s_d;
         let mut comp = 0.0_f64;
-        for i in 0..self.m {
+        // (Not of equalities: there λ·|c − cl| is only the violation, which `primal` measures,
+        // times a multiplier that a badly scaled problem can make 1e3.)
+        for i in (0..self.m).filter(|&i| cl[i] != cu[i]) {
             let (lp, lm) = (lam[i].max(0.0), (-lam[i]).max(0.0));
             if cu[i].is_finite() {
                 comp = comp.max(lp * (cu[i] - p.c[i]).abs());
@@ -640,6 +642,15 @@ impl<'a> Sqp<'a> {
                 ub: &ub,
                 tol: qp_tol,
             };
+            // The polishing passes' subproblem (below): on a face the augmented term is
+            // constant, so the plain Hessian and gradient give the same step, better
+            // conditioned, and the true multipliers.
+            let h_face = self.convex.without_augmentation(&h);
+            let face = QpArgs {
+                h: &h_face,
+                g: &g,
+                ..qp_args
+            };
             // First of all, when the last subproblem was consistent: its active set (and the
             // multipliers) as the start of the polishing passes. They often settle on this
             // subproblem's KKT point, which then costs a few sparse factorisations instead of
@@ -654,12 +665,6 @@ impl<'a> Sqp<'a> {
                 && warm_wait == 0
                 && !matches!(convexity, convexify::Convexity::Unverified(_))
             {
-                let h_face = self.convex.without_augmentation(&h);
-                let face = QpArgs {
-                    h: &h_face,
-                    g: &g,
-                    ..qp_args
-                };
                 let start = QpSolution {
                     d: vec![0.0; self.n],
                     s: vec![0.0; self.m],
@@ -786,24 +791,15 @@ impl<'a> Sqp<'a> {
                 feasibility = true;
             }
             // Refine the interior-point answer on its active set (not for an unverified
-            // Hessian: on a face where it is indefinite the exact KKT point is a saddle). On
-            // that face the augmented term is constant, so the plain Hessian and gradient
-            // give the same step, better conditioned, and the true multipliers.
+            // Hessian: on a face where it is indefinite the exact KKT point is a saddle).
             let mut polished = warm_used;
             if !warm_used
                 && !feasibility
                 && !matches!(convexity, convexify::Convexity::Unverified(_))
+                && let Some(ps) = self.qp.polish(&face.data(rho, prox), &s)
             {
-                let h_face = self.convex.without_augmentation(&h);
-                let face = QpArgs {
-                    h: &h_face,
-                    g: &g,
-                    ..qp_args
-                };
-                if let Some(ps) = self.qp.polish(&face.data(rho, prox), &s) {
-                    s = ps;
-                    polished = true;
-                }
+                s = ps;
+                polished = true;
             }
             // The clamped Hessian's steps converge only linearly (lifting crawls at ~1e-5 in
             // J per iteration). On the face this subproblem found, the exact Hessian gives
