@@ -10,6 +10,7 @@ mod convexify;
 mod filter;
 mod log;
 mod settings;
+mod shortcut;
 
 pub use log::{IterationLog, Observer, PrintLog, Silent};
 pub use settings::SqpSettings;
@@ -19,6 +20,7 @@ use crate::qp::{ElasticQp, QpData, QpSolution};
 use clarabel::solver::SolverStatus;
 use filter::{Filter, Verdict};
 use serde::{Deserialize, Serialize};
+use shortcut::Shortcuts;
 use std::time::Instant;
 
 /// How a solve ended. Every status comes with an iterate: the last one, or for
@@ -150,8 +152,6 @@ const STALL_VIOLATION: f64 = 1e-2;
 const FACE_MAX_SHIFT: f64 = 1e-2;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
-/// Largest slack of an elastic subproblem that still counts as consistent.
-const CONSISTENT_SLACK: f64 = 1e-9;
 
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
@@ -473,9 +473,7 @@ impl<'a> Sqp<'a> {
         let mut best: Option<Best> = None;
         let mut thetas: Vec<f64> = Vec::new();
         let mut iter = 0;
-        let (mut try_consistent, mut degenerate) = (true, false);
-        let mut z_qp = vec![0.0; self.n];
-        let (mut warm_wait, mut warm_fails) = (0usize, 0u32);
+        let mut shortcuts = Shortcuts::new(self.n);
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
             let log = IterationLog {
@@ -651,74 +649,23 @@ impl<'a> Sqp<'a> {
                 g: &g,
                 ..qp_args
             };
-            // First of all, when the last subproblem was consistent: its active set (and the
-            // multipliers) as the start of the polishing passes. They often settle on this
-            // subproblem's KKT point, which then costs a few sparse factorisations instead of
-            // an interior-point solve (lifting N = 50: 37 of 67). The subproblem is strictly
-            // convex, so the point is the one Clarabel and polishing would have found. After k
-            // failures in a row the next attempt waits k iterations (up to 4): where the
-            // active set keeps changing (the glider) failed passes cost more than they save.
-            warm_wait = warm_wait.saturating_sub(1);
-            let warm = if trial.is_none()
-                && try_consistent
-                && iter > 1
-                && warm_wait == 0
-                && !matches!(convexity, convexify::Convexity::Unverified(_))
-            {
-                let start = QpSolution {
-                    d: vec![0.0; self.n],
-                    s: vec![0.0; self.m],
-                    lambda: lam.clone(),
-                    z: z_qp.clone(),
-                    iterations: 0,
-                    status: SolverStatus::Solved,
-                };
-                // (With multipliers above ρ the elastic step would be another one.)
-                let w = self.qp.polish(&face.data(rho, prox), &start).filter(|w| {
-                    let lmax = w.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-                    lmax < rho || rho >= self.set.rho_max
-                });
-                if w.is_some() {
-                    warm_fails = 0;
-                } else {
-                    warm_fails = (warm_fails + 1).min(4);
-                    warm_wait = warm_fails as usize;
-                }
-                w
-            } else {
-                None
-            };
-            let warm_used = warm.is_some();
-            // Next, the subproblem without slacks, when the last one was consistent (or the
-            // penalty is at its largest): then it is the SQP step at a fraction of the elastic
-            // form's cost. Its step is the elastic one only while ρ exceeds its multipliers.
-            // When they do not, although the elastic subproblem needed no slack, the
-            // multipliers are not unique (Goddard's singular arc): the interior point method
-            // then takes twice the iterations of the elastic form and the SQP a different
-            // path, so this solve gives its turn to the elastic form for good — except at the
-            // largest ρ, where the multipliers of a badly scaled problem can exceed any
-            // penalty.
-            let attempt = trial.is_none()
-                && warm.is_none()
-                && ((try_consistent && !degenerate) || rho >= self.set.rho_max);
-            let mut consistent = None;
-            if attempt && let Some(c) = self.qp.solve_consistent(&qp_args.data(rho, delta)) {
-                qp_total += c.iterations as usize;
-                if matches!(c.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-                    let lmax = c.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-                    if lmax < rho || rho >= self.set.rho_max {
-                        consistent = Some(c);
-                    } else {
-                        degenerate = true;
-                    }
-                }
-            }
-            // (After an inconsistent one, the next attempt waits for an elastic subproblem
-            // that needed no slack.)
-            try_consistent = consistent.is_some() || warm_used;
-            let inconsistent = attempt && consistent.is_none();
-            let first = match (trial, warm.or(consistent)) {
-                (Some(t), _) | (None, Some(t)) => Some(t),
+            // The cheap ways first (`shortcut`): a warm start of the polishing passes, then
+            // the subproblem without slacks.
+            let cheap = shortcuts.solve(
+                &mut self.qp,
+                &face.data(rho, prox),
+                &qp_args.data(rho, delta),
+                &lam,
+                (
+                    trial.is_none(),
+                    iter > 1 && !matches!(convexity, convexify::Convexity::Unverified(_)),
+                ),
+                self.set.rho_max,
+                &mut qp_total,
+            );
+            let warm_used = matches!(cheap, Some((_, true)));
+            let first = match (trial, cheap) {
+                (Some(t), _) | (None, Some((t, _))) => Some(t),
                 (None, None) => self.solve_qp(&qp_args, rho, &mut delta, &mut qp_total, observer),
             };
             let Some(mut s) = first else {
@@ -735,7 +682,7 @@ impl<'a> Sqp<'a> {
                 break;
             };
             let mut slack: f64 = s.s.iter().sum();
-            try_consistent |= !inconsistent && s.s.iter().all(|&v| v <= CONSISTENT_SLACK);
+            shortcuts.solved(&s);
             if slack > 1e-3 * viol0 && viol0 > self.set.tol && rho < self.set.rho_max {
                 // The best reduction of the linearised violation any penalty could give,
                 // from the subproblem at the largest penalty.
@@ -998,7 +945,7 @@ impl<'a> Sqp<'a> {
             }
             // A multiplier of the step box is not a bound multiplier of the NLP: keeping it
             // would cancel the dual residual and report a box-limited step as converged.
-            z_qp.copy_from_slice(&s.z);
+            shortcuts.taken(&s);
             for j in 0..self.n {
                 let at_true_bound = if s.z[j] > 0.0 {
                     xu[j] - p.xs[j] <= trust

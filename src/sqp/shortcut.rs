@@ -1,0 +1,137 @@
+//! The cheap solves of a subproblem, tried before the elastic QP: what the earlier
+//! subproblems say about the next one.
+//!
+//! - **Warm start.** Neighbouring iterates mostly share their active set. When the last
+//!   subproblem was consistent, the polishing passes start from its multipliers (those of the
+//!   step box included) and d = 0. They often settle on this subproblem's KKT point, which
+//!   then costs a few sparse factorisations instead of an interior-point solve (lifting
+//!   N = 50: 37 of 67). The subproblem is strictly convex, so the point is the one Clarabel
+//!   and polishing would have found. After k failures in a row the next attempt waits k
+//!   iterations (up to 4): where the active set keeps changing (the glider) failed passes
+//!   cost more than they save.
+//! - **Without slacks.** Next, when the last subproblem was consistent (or the penalty is at
+//!   its largest), the subproblem in its plain form: then it is the SQP step at a fraction of
+//!   the elastic form's cost. When Clarabel proves it inconsistent, the next attempt waits for
+//!   an elastic subproblem that needed no slack.
+//!
+//! Either step is the elastic one only while ρ exceeds its multipliers, so either is kept
+//! only then — except at the largest ρ, where the multipliers of a badly scaled problem can
+//! exceed any penalty. When the plain form's multipliers exceed ρ although the elastic
+//! subproblem needed no slack, they are not unique (Goddard's singular arc): the interior
+//! point method then takes twice the iterations of the elastic form and the SQP a different
+//! path, so the solve gives its turn to the elastic form for good.
+
+use crate::qp::{ElasticQp, QpData, QpSolution};
+use clarabel::solver::SolverStatus;
+
+/// Largest slack of an elastic subproblem that still counts as consistent.
+const CONSISTENT_SLACK: f64 = 1e-9;
+/// Longest wait between warm starts after failures.
+const MAX_WAIT: u32 = 4;
+
+pub(super) struct Shortcuts {
+    /// The last subproblem was consistent.
+    consistent: bool,
+    /// The plain form's multipliers were not unique: it is not tried below ρ_max any more.
+    degenerate: bool,
+    /// Iterations before the next warm start, and failures in a row.
+    wait: u32,
+    fails: u32,
+    /// The last subproblem's bound multipliers, the step box's included.
+    z: Vec<f64>,
+    /// This iteration tried the plain form and did not keep it.
+    inconsistent: bool,
+}
+
+fn within(s: &QpSolution, rho: f64, rho_max: f64) -> bool {
+    let lmax = s.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+    lmax < rho || rho >= rho_max
+}
+
+impl Shortcuts {
+    pub(super) fn new(n: usize) -> Self {
+        Shortcuts {
+            consistent: true,
+            degenerate: false,
+            wait: 0,
+            fails: 0,
+            z: vec![0.0; n],
+            inconsistent: false,
+        }
+    }
+
+    /// This iteration's subproblem solved by a cheap way, if one works. `face` is the
+    /// polishing passes' form of it, `plain` the form Clarabel solves. `available` is false
+    /// when the subproblem was solved already (the unverified exact Hessian's trial solve),
+    /// `warm_ok` where polishing does not apply (an unverified Hessian, the first iteration).
+    /// Interior-point iterations are added to `qp_total`. The second value says whether the
+    /// answer is already polished (a warm start).
+    #[allow(clippy::too_many_arguments)]
+    pub(super) fn solve(
+        &mut self,
+        qp: &mut ElasticQp,
+        face: &QpData,
+        plain: &QpData,
+        lambda: &[f64],
+        (available, warm_ok): (bool, bool),
+        rho_max: f64,
+        qp_total: &mut usize,
+    ) -> Option<(QpSolution, bool)> {
+        let rho = plain.rho;
+        self.inconsistent = false;
+        self.wait = self.wait.saturating_sub(1);
+        if !available {
+            self.consistent = false;
+            return None;
+        }
+        if warm_ok && self.consistent && self.wait == 0 {
+            let start = QpSolution {
+                d: vec![0.0; self.z.len()],
+                s: vec![0.0; lambda.len()],
+                lambda: lambda.to_vec(),
+                z: self.z.clone(),
+                iterations: 0,
+                status: SolverStatus::Solved,
+            };
+            match qp.polish(face, &start).filter(|w| within(w, rho, rho_max)) {
+                Some(w) => {
+                    self.fails = 0;
+                    return Some((w, true));
+                }
+                None => {
+                    self.fails = (self.fails + 1).min(MAX_WAIT);
+                    self.wait = self.fails;
+                }
+            }
+        }
+        if !((self.consistent && !self.degenerate) || rho >= rho_max) {
+            self.consistent = false;
+            return None;
+        }
+        let kept = qp.solve_consistent(plain).and_then(|c| {
+            *qp_total += c.iterations as usize;
+            if !matches!(c.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+                None
+            } else if within(&c, rho, rho_max) {
+                Some(c)
+            } else {
+                self.degenerate = true;
+                None
+            }
+        });
+        self.consistent = kept.is_some();
+        self.inconsistent = kept.is_none();
+        kept.map(|c| (c, false))
+    }
+
+    /// After this iteration's subproblem is solved, whichever way: an elastic answer without
+    /// slack counts as consistent.
+    pub(super) fn solved(&mut self, s: &QpSolution) {
+        self.consistent |= !self.inconsistent && s.s.iter().all(|&v| v <= CONSISTENT_SLACK);
+    }
+
+    /// The subproblem solution the step was taken from.
+    pub(super) fn taken(&mut self, s: &QpSolution) {
+        self.z.copy_from_slice(&s.z);
+    }
+}
