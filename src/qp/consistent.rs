@@ -16,22 +16,22 @@
 //! cut off by the step box) Clarabel reports it infeasible and the caller falls back to the
 //! elastic form.
 
-use super::{Pattern, QpData, QpSolution, push_bound_values, set_bound_rhs};
+use super::{
+    Pattern, QpData, QpSolution, Rows, push_bound_entries, push_bound_values, set_bound_rhs,
+};
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 
 pub(super) struct ConsistentQp {
     n: usize,
-    m: usize,
     p_pat: Pattern,
     a_pat: Pattern,
     j_rows: Vec<usize>,
-    /// Row in A of each constraint: its equality row, or its upper and lower sides if finite.
-    eq_row: Vec<Option<usize>>,
-    up_row: Vec<Option<usize>>,
-    lo_row: Vec<Option<usize>>,
+    rows: Rows,
     m_eq: usize,
     m_a: usize,
     solver: Option<DefaultSolver<f64>>,
+    pvals: Vec<f64>,
+    avals: Vec<f64>,
 }
 
 impl ConsistentQp {
@@ -42,57 +42,26 @@ impl ConsistentQp {
         cl: &[f64],
         cu: &[f64],
     ) -> Self {
-        let m = cl.len();
         let mut p_entries = hess.to_vec();
         p_entries.extend((0..n).map(|i| (i, i)));
-        let p_pat = Pattern::new(n, n, &p_entries);
-        let mut eq_row = vec![None; m];
-        let mut up_row = vec![None; m];
-        let mut lo_row = vec![None; m];
         let mut row = 0;
-        for i in 0..m {
-            if cl[i] == cu[i] {
-                eq_row[i] = Some(row);
-                row += 1;
-            }
-        }
-        let m_eq = row;
-        for i in 0..m {
-            if cl[i] != cu[i] {
-                if cu[i].is_finite() {
-                    up_row[i] = Some(row);
-                    row += 1;
-                }
-                if cl[i].is_finite() {
-                    lo_row[i] = Some(row);
-                    row += 1;
-                }
-            }
-        }
+        let (rows, m_eq) = Rows::new(cl, cu, true, &mut row);
         let bound_row0 = row;
         let m_a = bound_row0 + 2 * n;
         let mut a_entries = Vec::new();
-        for &(r, c) in jac {
-            for rr in [eq_row[r], up_row[r], lo_row[r]].into_iter().flatten() {
-                a_entries.push((rr, c));
-            }
-        }
-        for j in 0..n {
-            a_entries.push((bound_row0 + 2 * j, j));
-            a_entries.push((bound_row0 + 2 * j + 1, j));
-        }
+        rows.jac_entries(jac, &mut a_entries);
+        push_bound_entries(n, bound_row0, &mut a_entries);
         ConsistentQp {
             n,
-            m,
-            p_pat,
+            p_pat: Pattern::new(n, n, &p_entries),
             a_pat: Pattern::new(m_a, n, &a_entries),
             j_rows: jac.iter().map(|e| e.0).collect(),
-            eq_row,
-            up_row,
-            lo_row,
+            rows,
             m_eq,
             m_a,
             solver: None,
+            pvals: Vec::new(),
+            avals: Vec::new(),
         }
     }
 
@@ -107,39 +76,18 @@ impl ConsistentQp {
         q: &QpData,
         settings: DefaultSettings<f64>,
     ) -> Option<QpSolution> {
-        let (n, m) = (self.n, self.m);
+        let n = self.n;
         let mut pv: Vec<f64> = q.h.to_vec();
         pv.extend(std::iter::repeat_n(q.delta, n));
-        let mut pvals = Vec::new();
+        let mut pvals = std::mem::take(&mut self.pvals);
         self.p_pat.gather(&pv, &mut pvals);
         let mut av = Vec::with_capacity(self.a_pat.position.len());
-        for (k, &v) in q.j.iter().enumerate() {
-            let r = self.j_rows[k];
-            if self.eq_row[r].is_some() {
-                av.push(v);
-            }
-            if self.up_row[r].is_some() {
-                av.push(v);
-            }
-            if self.lo_row[r].is_some() {
-                av.push(-v);
-            }
-        }
+        self.rows.jac_values(&self.j_rows, q.j, &mut av);
         push_bound_values(n, &mut av);
-        let mut avals = Vec::new();
+        let mut avals = std::mem::take(&mut self.avals);
         self.a_pat.gather(&av, &mut avals);
         let mut b = vec![0.0; self.m_a];
-        for i in 0..m {
-            if let Some(e) = self.eq_row[i] {
-                b[e] = q.cl[i] - q.c[i];
-            }
-            if let Some(u) = self.up_row[i] {
-                b[u] = q.cu[i] - q.c[i];
-            }
-            if let Some(l) = self.lo_row[i] {
-                b[l] = q.c[i] - q.cl[i];
-            }
-        }
+        self.rows.rhs(q, &mut b);
         let bound0 = self.m_a - 2 * n;
         set_bound_rhs(q, &mut b[bound0..]);
         if let Some(s) = self.solver.as_mut() {
@@ -152,30 +100,27 @@ impl ConsistentQp {
                 return None;
             }
         } else {
-            let p = self.p_pat.matrix(pvals);
-            let a = self.a_pat.matrix(avals);
+            let p = self.p_pat.matrix(pvals.clone());
+            let a = self.a_pat.matrix(avals.clone());
             let mut cones = vec![SupportedConeT::NonnegativeConeT(self.m_a - self.m_eq)];
             if self.m_eq > 0 {
                 cones.insert(0, SupportedConeT::ZeroConeT(self.m_eq));
             }
             self.solver = Some(DefaultSolver::new(&p, q.g, &a, &b, &cones, settings).ok()?);
         }
+        self.pvals = pvals;
+        self.avals = avals;
         let solver = self.solver.as_mut().expect("set up above");
         solver.solve();
         let sol = &solver.solution;
         let z = &sol.z;
-        let lambda = (0..m)
-            .map(|i| {
-                self.eq_row[i].map_or(0.0, |r| z[r]) + self.up_row[i].map_or(0.0, |r| z[r])
-                    - self.lo_row[i].map_or(0.0, |r| z[r])
-            })
-            .collect();
+        let lambda = self.rows.multipliers(z);
         let zb = (0..n)
             .map(|j| z[bound0 + 2 * j] - z[bound0 + 2 * j + 1])
             .collect();
         Some(QpSolution {
             d: sol.x.clone(),
-            s: vec![0.0; m],
+            s: vec![0.0; lambda.len()],
             lambda,
             z: zb,
             iterations: sol.iterations,

@@ -87,6 +87,102 @@ impl Pattern {
     }
 }
 
+/// Where each constraint's rows sit in A: an equality row (Clarabel's zero cone), or the rows
+/// of its finite upper and lower sides, `c + J d ≤ cu` and `−(c + J d) ≤ −cl`. Both forms of
+/// the subproblem use it, the elastic one with every constraint split into its sides.
+#[derive(Clone, Debug)]
+struct Rows {
+    eq: Vec<Option<usize>>,
+    up: Vec<Option<usize>>,
+    lo: Vec<Option<usize>>,
+}
+
+impl Rows {
+    /// Rows from `row` on: the equalities' first if `zero_cone` (returned: the row after the
+    /// last equality), then the sides of the others, each constraint's upper side first.
+    fn new(cl: &[f64], cu: &[f64], zero_cone: bool, row: &mut usize) -> (Self, usize) {
+        let m = cl.len();
+        let mut rows = Rows {
+            eq: vec![None; m],
+            up: vec![None; m],
+            lo: vec![None; m],
+        };
+        let equality = |i: usize| zero_cone && cl[i] == cu[i];
+        for i in (0..m).filter(|&i| equality(i)) {
+            rows.eq[i] = Some(*row);
+            *row += 1;
+        }
+        let eq_end = *row;
+        for i in (0..m).filter(|&i| !equality(i)) {
+            if cu[i].is_finite() {
+                rows.up[i] = Some(*row);
+                *row += 1;
+            }
+            if cl[i].is_finite() {
+                rows.lo[i] = Some(*row);
+                *row += 1;
+            }
+        }
+        (rows, eq_end)
+    }
+
+    /// The rows of constraint `i` with the sign its J row has in each.
+    fn of(&self, i: usize) -> impl Iterator<Item = (usize, f64)> {
+        let signed = |r: Option<usize>, sign: f64| r.map(|r| (r, sign));
+        [
+            signed(self.eq[i], 1.0),
+            signed(self.up[i], 1.0),
+            signed(self.lo[i], -1.0),
+        ]
+        .into_iter()
+        .flatten()
+    }
+
+    /// A's entries of J, in the order of `jac`, each constraint's rows in the order of `of`.
+    fn jac_entries(&self, jac: &[(usize, usize)], out: &mut Vec<(usize, usize)>) {
+        for &(r, c) in jac {
+            out.extend(self.of(r).map(|(row, _)| (row, c)));
+        }
+    }
+
+    /// A's values of J, in the order of [`jac_entries`](Self::jac_entries).
+    fn jac_values(&self, j_rows: &[usize], j: &[f64], out: &mut Vec<f64>) {
+        for (&r, &v) in j_rows.iter().zip(j) {
+            out.extend(self.of(r).map(|(_, sign)| sign * v));
+        }
+    }
+
+    /// The right-hand sides b of the constraints' rows: `cl − c`, `cu − c`, `c − cl`.
+    fn rhs(&self, q: &QpData, b: &mut [f64]) {
+        for i in 0..self.eq.len() {
+            if let Some(e) = self.eq[i] {
+                b[e] = q.cl[i] - q.c[i];
+            }
+            if let Some(u) = self.up[i] {
+                b[u] = q.cu[i] - q.c[i];
+            }
+            if let Some(l) = self.lo[i] {
+                b[l] = q.c[i] - q.cl[i];
+            }
+        }
+    }
+
+    /// The constraints' multipliers from Clarabel's z, positive when the upper side is active.
+    fn multipliers(&self, z: &[f64]) -> Vec<f64> {
+        (0..self.eq.len())
+            .map(|i| self.of(i).map(|(r, sign)| sign * z[r]).sum())
+            .collect()
+    }
+}
+
+/// A's entries of the step-bound rows, two per variable from `row0` on.
+fn push_bound_entries(n: usize, row0: usize, out: &mut Vec<(usize, usize)>) {
+    for j in 0..n {
+        out.push((row0 + 2 * j, j));
+        out.push((row0 + 2 * j + 1, j));
+    }
+}
+
 /// The values of the step-bound rows `d ≤ ub`, `−d ≤ −lb` of A, two per variable.
 fn push_bound_values(n: usize, av: &mut Vec<f64>) {
     for _ in 0..n {
@@ -148,9 +244,8 @@ pub struct ElasticQp {
     jac: Vec<(usize, usize)>,
     /// For each Jacobian entry: its constraint row.
     j_rows: Vec<usize>,
-    /// Row in A of each constraint's upper and lower side, if finite.
-    up_row: Vec<Option<usize>>,
-    lo_row: Vec<Option<usize>>,
+    /// Rows in A of each constraint's sides.
+    rows: Rows,
     m_a: usize,
     solver: Option<DefaultSolver<f64>>,
     /// Use faer rather than QDLDL for Clarabel's KKT systems.
@@ -179,42 +274,21 @@ impl ElasticQp {
         p_entries.extend((0..n + m).map(|i| (i, i)));
         let p_pat = Pattern::new(n + m, n + m, &p_entries);
         let mut row = 0;
-        let mut up_row = vec![None; m];
-        let mut lo_row = vec![None; m];
-        for i in 0..m {
-            if cu[i].is_finite() {
-                up_row[i] = Some(row);
-                row += 1;
-            }
-            if cl[i].is_finite() {
-                lo_row[i] = Some(row);
-                row += 1;
-            }
-        }
+        let (rows, _) = Rows::new(cl, cu, false, &mut row);
         let slack_row0 = row;
         let bound_row0 = slack_row0 + m;
         let m_a = bound_row0 + 2 * n;
         let mut a_entries = Vec::new();
-        for &(r, c) in jac {
-            if let Some(u) = up_row[r] {
-                a_entries.push((u, c));
-            }
-            if let Some(l) = lo_row[r] {
-                a_entries.push((l, c));
-            }
-        }
+        rows.jac_entries(jac, &mut a_entries);
         for i in 0..m {
-            for rr in [up_row[i], lo_row[i], Some(slack_row0 + i)]
+            for rr in [rows.up[i], rows.lo[i], Some(slack_row0 + i)]
                 .into_iter()
                 .flatten()
             {
                 a_entries.push((rr, n + i));
             }
         }
-        for j in 0..n {
-            a_entries.push((bound_row0 + 2 * j, j));
-            a_entries.push((bound_row0 + 2 * j + 1, j));
-        }
+        push_bound_entries(n, bound_row0, &mut a_entries);
         let a_pat = Pattern::new(m_a, n + m, &a_entries);
         ElasticQp {
             n,
@@ -225,8 +299,7 @@ impl ElasticQp {
             hess: hess.to_vec(),
             jac: jac.to_vec(),
             j_rows: jac.iter().map(|e| e.0).collect(),
-            up_row,
-            lo_row,
+            rows,
             m_a,
             solver: None,
             faer: false,
@@ -294,17 +367,9 @@ impl ElasticQp {
         let mut pvals = std::mem::take(&mut self.pvals);
         self.p_pat.gather(&pv, &mut pvals);
         let mut av = Vec::with_capacity(self.a_pat.position.len());
-        for (k, &v) in q.j.iter().enumerate() {
-            let r = self.j_rows[k];
-            if self.up_row[r].is_some() {
-                av.push(v);
-            }
-            if self.lo_row[r].is_some() {
-                av.push(-v);
-            }
-        }
+        self.rows.jac_values(&self.j_rows, q.j, &mut av);
         for i in 0..m {
-            let rows = 1 + self.up_row[i].is_some() as usize + self.lo_row[i].is_some() as usize;
+            let rows = 1 + self.rows.of(i).count();
             av.extend(std::iter::repeat_n(-1.0, rows));
         }
         push_bound_values(n, &mut av);
@@ -313,14 +378,7 @@ impl ElasticQp {
         let mut qv: Vec<f64> = q.g.to_vec();
         qv.extend(std::iter::repeat_n(q.rho, m));
         let mut b = vec![0.0; self.m_a];
-        for i in 0..m {
-            if let Some(u) = self.up_row[i] {
-                b[u] = q.cu[i] - q.c[i];
-            }
-            if let Some(l) = self.lo_row[i] {
-                b[l] = q.c[i] - q.cl[i];
-            }
-        }
+        self.rows.rhs(q, &mut b);
         let bound0 = self.m_a - 2 * n;
         set_bound_rhs(q, &mut b[bound0..]);
         let settings = self.settings(q.tol);
@@ -346,9 +404,7 @@ impl ElasticQp {
         solver.solve();
         let sol = &solver.solution;
         let z = &sol.z;
-        let lambda = (0..m)
-            .map(|i| self.up_row[i].map_or(0.0, |r| z[r]) - self.lo_row[i].map_or(0.0, |r| z[r]))
-            .collect();
+        let lambda = self.rows.multipliers(z);
         let zb = (0..n)
             .map(|j| z[bound0 + 2 * j] - z[bound0 + 2 * j + 1])
             .collect();
