@@ -8,7 +8,9 @@
 //! The slacks make every subproblem feasible (SNOPT's elastic mode): a linearisation far from
 //! the solution is often inconsistent, and the ℓ1 penalty then gives the step that reduces the
 //! linearised infeasibility most. When the linearisation is consistent and ρ exceeds the
-//! multipliers, the slacks are zero and the step is the ordinary SQP step.
+//! multipliers, the slacks are zero and the step is the ordinary SQP step; the same
+//! subproblem without slacks ([`ElasticQp::solve_consistent`], `consistent.rs`) then gives it
+//! more cheaply, and active-set polishing (`polish.rs`) refines either answer.
 //!
 //! The sparsity pattern is built once; each iteration only refills values, and the Clarabel
 //! solver is kept alive across iterations (data updates keep its symbolic factorisation).

@@ -114,7 +114,7 @@ impl ElasticQp {
     /// From `sol`, a KKT point of another subproblem with the same constraints (the clamped
     /// one), the minimiser of `q` on `sol`'s face and on the constraints that block the way
     /// to it: a primal active-set method that adds each blocking constraint (by the ratio
-    /// test) and never drops one, for at most [`MAX_BLOCKS`] of them. `q`'s Hessian must be
+    /// test) and never drops one, for at most `MAX_BLOCKS` of them. `q`'s Hessian must be
     /// positive definite on the face, hence on every smaller one, so that its model falls
     /// along every segment. The multipliers are those of the last face (interpolated when its
     /// minimiser was not reached), inequalities' of the wrong sign set to zero.

@@ -1,6 +1,8 @@
 //! A sparse SQP for any [`Nlp`]: elastic (ℓ1-penalised) QP subproblems solved by Clarabel
-//! with the exact Hessian where it can be used ([`convexify`]) and polished on their active
-//! set, a filter line search with a second-order correction, an adaptive step box, and
+//! with the exact Hessian where it can be used (`convexify.rs`) and polished on their active
+//! set, cheaper solves first where the last subproblem allows them (`shortcut.rs`), an
+//! objective-free feasibility step where even the largest penalty is too small, a filter
+//! line search with a second-order correction, an adaptive step box, and
 //! termination on scaled KKT residuals. A failed solve returns its best iterate.
 //!
 //! It knows nothing of optimal control: problems, transcriptions and multibody models are
