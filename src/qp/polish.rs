@@ -20,18 +20,22 @@
 use super::{ElasticQp, QpData, QpSolution};
 use clarabel::solver::SolverStatus;
 use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::sparse::linalg::SupernodalThreshold;
 use faer::sparse::linalg::lu::{
     LuRef, LuSymbolicParams, NumericLu, SymbolicLu, factorize_symbolic_lu,
 };
-use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
-use faer::{Conj, Mat, Par};
+use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
+use faer::{Conj, Mat, MatMut, Par};
 
 /// Feasibility tolerance of a polished step (scaled units).
 const FEAS_TOL: f64 = 1e-9;
 /// Regularisation of the constraint block, removed again by iterative refinement: it keeps the
 /// factorisation defined when active rows are nearly dependent.
 const REG: f64 = 1e-12;
+/// Most constraints a face may differ from the factorised one by and still be solved with its
+/// factors (a bordered solve costs one base solve per constraint).
+const MAX_BORDER: usize = 32;
 /// Symbolic factorisations kept for reuse.
 const SYMBOLIC_CACHE: usize = 8;
 /// A column of a KKT matrix of dimension `dim` counts as dense with more entries than this.
@@ -265,49 +269,46 @@ impl ElasticQp {
         active: &[Active],
     ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         let (n, m) = (self.n, self.m);
-        let na = active.len();
-        let dim = n + na;
+        let dim = n + active.len();
         let kkt = self
             .face_kkt
             .get_or_insert_with(|| FaceKkt::new(n, m, &self.hess, &self.jac));
-        let reg = kkt.assemble(q, active);
-        let lu = kkt.factorize(reg.as_ref(), active)?;
-        let mut rhs = Mat::<f64>::zeros(dim, 1);
+        kkt.prepare(q, active)?;
+        let mut rhs = vec![0.0; dim];
         for j in 0..n {
-            rhs[(j, 0)] = -q.g[j];
+            rhs[j] = -q.g[j];
         }
         for (k, a) in active.iter().enumerate() {
-            rhs[(n + k, 0)] = if a.index < m {
+            rhs[n + k] = if a.index < m {
                 a.target - q.c[a.index]
             } else {
                 a.target
             };
         }
-        let mut mem = MemBuffer::new(lu.symbolic().solve_in_place_scratch::<f64>(1, Par::Seq));
-        let mut solve = |x: &mut Mat<f64>| {
-            lu.solve_in_place_with_conj(Conj::No, x.as_mut(), Par::Seq, MemStack::new(&mut mem));
-        };
         let mut x = rhs.clone();
-        solve(&mut x);
-        let scale = (0..dim).fold(1.0_f64, |a, i| a.max(rhs[(i, 0)].abs()));
-        // Residual of the system without the regularisation: K x = K_reg x + REG·y.
-        let residual = |x: &Mat<f64>| {
-            let mut r = &rhs - reg.as_ref() * x;
-            for k in 0..na {
-                r[(n + k, 0)] -= REG * x[(n + k, 0)];
-            }
-            let rmax = (0..dim).fold(0.0_f64, |a, i| a.max(r[(i, 0)].abs()));
+        kkt.solve(&mut x);
+        let scale = rhs.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+        // The residual of the face's system without the regularisation.
+        let mut pos = vec![usize::MAX; m + n];
+        active
+            .iter()
+            .enumerate()
+            .for_each(|(p, a)| pos[a.index] = p);
+        let residual = |kkt: &FaceKkt, x: &[f64]| {
+            let kx = kkt.product(q, &pos, x);
+            let r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, v)| b - v).collect();
+            let rmax = r.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             (r, rmax)
         };
         for _ in 0..3 {
-            let (mut r, rmax) = residual(&x);
+            let (mut r, rmax) = residual(kkt, &x);
             if !rmax.is_finite() || rmax <= 1e-14 * scale {
                 break;
             }
-            solve(&mut r);
-            x += &r;
+            kkt.solve(&mut r);
+            x.iter_mut().zip(&r).for_each(|(x, r)| *x += r);
         }
-        let (_, rmax) = residual(&x);
+        let (_, rmax) = residual(kkt, &x);
         if rmax.is_nan() || rmax > 1e-10 * scale {
             return None;
         }
@@ -316,54 +317,114 @@ impl ElasticQp {
         // exact step on a linear-quadratic problem then lands on its solution. Where δ
         // matters (flat directions) the first pass is large and is not taken.
         if q.delta > 0.0 {
-            let norm = |x: &Mat<f64>| (0..n).fold(0.0_f64, |a, j| a.max(x[(j, 0)].abs()));
+            let norm = |x: &[f64]| x[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let mut limit = PROX_PERTURBATION * norm(&x);
             for _ in 0..PROX_PASSES {
-                let mut c = Mat::<f64>::zeros(dim, 1);
+                let mut c = vec![0.0; dim];
                 for j in 0..n {
-                    c[(j, 0)] = q.delta * x[(j, 0)];
+                    c[j] = q.delta * x[j];
                 }
-                solve(&mut c);
+                kkt.solve(&mut c);
                 let size = norm(&c);
                 if !size.is_finite() || size > limit {
                     break;
                 }
-                x += &c;
+                x.iter_mut().zip(&c).for_each(|(x, c)| *x += c);
                 if size <= 1e-15 * norm(&x) {
                     break;
                 }
                 limit = 0.1 * size;
             }
         }
-        let d = (0..n).map(|j| x[(j, 0)]).collect();
         let mut lambda = vec![0.0; m];
         let mut z = vec![0.0; n];
         for (k, a) in active.iter().enumerate() {
             if a.index < m {
-                lambda[a.index] = x[(n + k, 0)];
+                lambda[a.index] = x[n + k];
             } else {
-                z[a.index - m] = x[(n + k, 0)];
+                z[a.index - m] = x[n + k];
             }
         }
-        Some((d, lambda, z))
+        x.truncate(n);
+        Some((x, lambda, z))
     }
 }
 
-/// The KKT matrix of a face, assembled column by column from index lists built once, and the
-/// symbolic factorisations of the last few faces: polishing systems (the clamped subproblem's,
-/// then the face step's; those of neighbouring iterates) often share their active set, hence
-/// their pattern (on lifting 60 % of them do).
+/// The KKT systems of faces. One face's matrix is factorised (the *base*); a face that differs
+/// from it by a few constraints, with the same H, J and δ, is solved with the base's factors
+/// and a small dense Schur complement (the block-LU update of active-set QP solvers, Gill,
+/// Murray, Saunders and Wright 1990): an added constraint borders the base system with its
+/// row, a dropped one with a row that holds its multiplier at zero. Polishing passes, the
+/// blocked face step and the second-order correction move between such faces; a pass that
+/// changes many constraints, or new values, factorises a new base.
+///
+/// The symbolic factorisations of the last few bases are kept: those of neighbouring
+/// iterates often share their active set (on lifting 60 % of them do).
 pub(super) struct FaceKkt {
-    /// Per column of the symmetric H: (row, index of the value in `QpData::h`).
+    n: usize,
+    m: usize,
+    /// The patterns of H (one triangle) and J.
+    hess: Vec<(usize, usize)>,
+    jac: Vec<(usize, usize)>,
+    /// Per column of the symmetric H: (row, index of the value in `QpData::h`), both halves.
     h_cols: Vec<Vec<(usize, usize)>>,
     /// Per column of J: (constraint row, index of the value in `QpData::j`).
     j_cols: Vec<Vec<(usize, usize)>>,
     /// Per constraint row of J: (column, index of the value).
     j_rows: Vec<Vec<(usize, usize)>>,
-    /// The symbolic factorisations of the last few faces, keyed by their active indices (rows
-    /// and bounds), most recent first.
-    symbolic: Vec<(Vec<usize>, SymbolicLu<usize>)>,
+    /// The last few bases, the factorised one first.
+    faces: Vec<Face>,
     numeric: NumericLu<usize, f64>,
+    /// The H, J and δ the numeric factorisation of `faces[0]` holds, if it holds one.
+    factored: Option<(Vec<f64>, Vec<f64>, f64)>,
+    /// Position in the base of each active index (rows, then `m + j` for bounds).
+    base_pos: Vec<usize>,
+    border: Border,
+}
+
+/// One base's KKT matrix `[H + δI, J_Aᵀ; J_A, −REG·I]`: its pattern (duplicates summed), the
+/// position of each of its values' sources, and its symbolic factorisation.
+struct Face {
+    /// The active indices (rows and bounds).
+    key: Vec<usize>,
+    pattern: SymbolicSparseColMat<usize>,
+    symbolic: SymbolicLu<usize>,
+    /// (index in `QpData::h`, position), (index in `QpData::j`, position).
+    h_map: Vec<(usize, usize)>,
+    j_map: Vec<(usize, usize)>,
+    /// Positions of δ, of the bounds' unit entries and of −REG.
+    delta_at: Vec<usize>,
+    one_at: Vec<usize>,
+    reg_at: Vec<usize>,
+    values: Vec<f64>,
+}
+
+#[derive(Clone, Copy)]
+enum Source {
+    H(usize),
+    J(usize),
+    Delta,
+    One,
+    Reg,
+}
+
+/// Where a face's active constraint sits: in the base, or in the border.
+#[derive(Clone, Copy)]
+enum Slot {
+    Base(usize),
+    Added(usize),
+}
+
+/// The current face as the base bordered by `[K Bᵀ; B −R]`: the added constraints' rows
+/// first, then one unit row per dropped constraint.
+#[derive(Default)]
+struct Border {
+    slots: Vec<Slot>,
+    /// Rows of B: (position in the base system, value).
+    rows: Vec<Vec<(usize, f64)>>,
+    /// K⁻¹ Bᵀ and the LU factors of the Schur complement B K⁻¹ Bᵀ + R.
+    w: Option<Mat<f64>>,
+    schur: Option<PartialPivLu<f64>>,
 }
 
 impl FaceKkt {
@@ -382,16 +443,245 @@ impl FaceKkt {
             j_rows[r].push((c, k));
         }
         FaceKkt {
+            n,
+            m,
+            hess: hess.to_vec(),
+            jac: jac.to_vec(),
             h_cols,
             j_cols,
             j_rows,
-            symbolic: Vec::new(),
+            faces: Vec::new(),
             numeric: NumericLu::new(),
+            factored: None,
+            base_pos: vec![usize::MAX; m + n],
+            border: Border::default(),
         }
     }
 
-    /// `[H + δI, J_Aᵀ; J_A, −REG·I]` in compressed columns (duplicates summed).
-    fn assemble(&self, q: &QpData, active: &[Active]) -> SparseColMat<usize, f64> {
+    /// `K x` for the face's KKT matrix without regularisation; `pos[i]` is the position of
+    /// active index `i` in the face (`usize::MAX` if inactive).
+    fn product(&self, q: &QpData, pos: &[usize], x: &[f64]) -> Vec<f64> {
+        let n = self.n;
+        let mut y = vec![0.0; x.len()];
+        for (&(i, j), &h) in self.hess.iter().zip(q.h) {
+            y[i] += h * x[j];
+            if i != j {
+                y[j] += h * x[i];
+            }
+        }
+        for j in 0..n {
+            y[j] += q.delta * x[j];
+        }
+        for (&(r, c), &v) in self.jac.iter().zip(q.j) {
+            let p = pos[r];
+            if p != usize::MAX {
+                y[c] += v * x[n + p];
+                y[n + p] += v * x[c];
+            }
+        }
+        for j in 0..n {
+            let p = pos[self.m + j];
+            if p != usize::MAX {
+                y[j] += x[n + p];
+                y[n + p] += x[j];
+            }
+        }
+        y
+    }
+
+    /// Makes `active` the current face: a border of the base when it can be, a new base
+    /// otherwise. `None` if a factorisation fails.
+    fn prepare(&mut self, q: &QpData, active: &[Active]) -> Option<()> {
+        let same_values = self
+            .factored
+            .as_ref()
+            .is_some_and(|(h, j, delta)| *h == q.h && *j == q.j && *delta == q.delta);
+        if same_values && self.bordered(q, active) {
+            return Some(());
+        }
+        self.factorize_base(q, active)?;
+        self.border = Border {
+            slots: (0..active.len()).map(Slot::Base).collect(),
+            ..Border::default()
+        };
+        Some(())
+    }
+
+    /// Borders the base to make `active` the face, if it differs by at most `MAX_BORDER`
+    /// constraints and the Schur complement is regular.
+    fn bordered(&mut self, q: &QpData, active: &[Active]) -> bool {
+        let (n, m) = (self.n, self.m);
+        let base = &self.faces[0].key;
+        let mut in_face = vec![false; base.len()];
+        let mut slots = Vec::with_capacity(active.len());
+        let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+        for a in active {
+            let bp = self.base_pos[a.index];
+            if bp != usize::MAX {
+                in_face[bp] = true;
+                slots.push(Slot::Base(bp));
+            } else {
+                slots.push(Slot::Added(rows.len()));
+                rows.push(if a.index < m {
+                    self.j_rows[a.index]
+                        .iter()
+                        .map(|&(c, k)| (c, q.j[k]))
+                        .collect()
+                } else {
+                    vec![(a.index - m, 1.0)]
+                });
+            }
+        }
+        let added = rows.len();
+        rows.extend(
+            (0..base.len())
+                .filter(|&bp| !in_face[bp])
+                .map(|bp| vec![(n + bp, 1.0)]),
+        );
+        let k = rows.len();
+        if k > MAX_BORDER {
+            return false;
+        }
+        let (w, schur) = if k == 0 {
+            (None, None)
+        } else {
+            let dim = n + base.len();
+            let mut w = Mat::<f64>::zeros(dim, k);
+            for (c, row) in rows.iter().enumerate() {
+                for &(i, v) in row {
+                    w[(i, c)] += v;
+                }
+            }
+            self.base_solve(w.as_mut());
+            let mut s = Mat::<f64>::zeros(k, k);
+            for (r, row) in rows.iter().enumerate() {
+                for c in 0..k {
+                    s[(r, c)] = row.iter().map(|&(i, v)| v * w[(i, c)]).sum();
+                }
+                if r < added {
+                    s[(r, r)] += REG;
+                }
+            }
+            // A nearly singular complement (dependent rows) is left to a factorisation of
+            // the face itself.
+            let smax = (0..k).fold(0.0_f64, |a, i| a.max(s[(i, i)].abs()));
+            let lu = s.partial_piv_lu();
+            let umin = (0..k).fold(f64::INFINITY, |a, i| a.min(lu.U()[(i, i)].abs()));
+            if umin.is_nan() || umin <= 1e-12 * smax {
+                return false;
+            }
+            (Some(w), Some(lu))
+        };
+        self.border = Border {
+            slots,
+            rows,
+            w,
+            schur,
+        };
+        true
+    }
+
+    /// Solves the current face's system (regularised), in place.
+    fn solve(&self, x: &mut [f64]) {
+        let n = self.n;
+        let base_len = self.faces[0].key.len();
+        let b = &self.border;
+        let k = b.rows.len();
+        let mut u = Mat::<f64>::zeros(n + base_len, 1);
+        let mut t = Mat::<f64>::zeros(k, 1);
+        for j in 0..n {
+            u[(j, 0)] = x[j];
+        }
+        for (p, slot) in b.slots.iter().enumerate() {
+            match *slot {
+                Slot::Base(bp) => u[(n + bp, 0)] = x[n + p],
+                Slot::Added(i) => t[(i, 0)] = x[n + p],
+            }
+        }
+        self.base_solve(u.as_mut());
+        let mut w = Mat::<f64>::zeros(k, 1);
+        if let (Some(wm), Some(schur)) = (&b.w, &b.schur) {
+            for (r, row) in b.rows.iter().enumerate() {
+                w[(r, 0)] = row.iter().map(|&(i, v)| v * u[(i, 0)]).sum::<f64>() - t[(r, 0)];
+            }
+            schur.solve_in_place(w.as_mut());
+            u -= wm * &w;
+        }
+        for j in 0..n {
+            x[j] = u[(j, 0)];
+        }
+        for (p, slot) in b.slots.iter().enumerate() {
+            x[n + p] = match *slot {
+                Slot::Base(bp) => u[(n + bp, 0)],
+                Slot::Added(i) => w[(i, 0)],
+            };
+        }
+    }
+
+    /// Solves with the base's factors, in place (every column of `rhs`).
+    fn base_solve(&self, rhs: MatMut<'_, f64>) {
+        let face = &self.faces[0];
+        // SAFETY: `numeric` holds a factorisation made with `faces[0].symbolic`: it is only
+        // used while `factored` is set, which a new base clears until its factorisation
+        // succeeds.
+        let lu = unsafe { LuRef::new_unchecked(&face.symbolic, &self.numeric) };
+        let mut mem = MemBuffer::new(
+            face.symbolic
+                .solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq),
+        );
+        lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut mem));
+    }
+
+    /// Factorises `active`'s face as the new base.
+    fn factorize_base(&mut self, q: &QpData, active: &[Active]) -> Option<()> {
+        if let Some(old) = self.faces.first() {
+            old.key.iter().for_each(|&i| self.base_pos[i] = usize::MAX);
+        }
+        self.factored = None;
+        let hit = self.faces.iter().position(|f| {
+            f.key.len() == active.len() && f.key.iter().zip(active).all(|(k, a)| *k == a.index)
+        });
+        let face = match hit {
+            Some(i) => self.faces.remove(i),
+            None => self.face(active)?,
+        };
+        self.faces.truncate(SYMBOLIC_CACHE - 1);
+        self.faces.insert(0, face);
+        let face = &mut self.faces[0];
+        let v = &mut face.values;
+        v.iter_mut().for_each(|v| *v = 0.0);
+        face.h_map.iter().for_each(|&(k, at)| v[at] += q.h[k]);
+        face.j_map.iter().for_each(|&(k, at)| v[at] += q.j[k]);
+        face.delta_at.iter().for_each(|&at| v[at] += q.delta);
+        face.one_at.iter().for_each(|&at| v[at] += 1.0);
+        face.reg_at.iter().for_each(|&at| v[at] -= REG);
+        // A fresh numeric part: faer's LU does not resize one that held a factorisation of
+        // another size.
+        self.numeric = NumericLu::new();
+        let a = SparseColMatRef::new(face.pattern.as_ref(), &face.values);
+        let mut mem = MemBuffer::new(
+            face.symbolic
+                .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
+        );
+        face.symbolic
+            .factorize_numeric_lu(
+                &mut self.numeric,
+                a,
+                Par::Seq,
+                MemStack::new(&mut mem),
+                Default::default(),
+            )
+            .ok()?;
+        face.key
+            .iter()
+            .enumerate()
+            .for_each(|(p, &i)| self.base_pos[i] = p);
+        self.factored = Some((q.h.to_vec(), q.j.to_vec(), q.delta));
+        Some(())
+    }
+
+    /// The face's pattern and the sources of its values, column by column.
+    fn face(&self, active: &[Active]) -> Option<Face> {
         let (n, m) = (self.h_cols.len(), self.j_rows.len());
         let dim = n + active.len();
         let mut slot = vec![usize::MAX; m];
@@ -404,96 +694,88 @@ impl FaceKkt {
             }
         }
         let mut col_ptr = Vec::with_capacity(dim + 1);
-        let mut row_idx = Vec::new();
-        let mut val = Vec::new();
+        let mut row_idx: Vec<usize> = Vec::new();
+        let mut sources: Vec<(usize, Source)> = Vec::new();
         col_ptr.push(0);
-        let mut col: Vec<(usize, f64)> = Vec::new();
-        let mut flush = |col: &mut Vec<(usize, f64)>| {
+        let mut col: Vec<(usize, Source)> = Vec::new();
+        let mut flush = |col: &mut Vec<(usize, Source)>| {
             col.sort_unstable_by_key(|e| e.0);
-            for &(r, v) in col.iter() {
+            for &(r, src) in col.iter() {
                 if row_idx.len() > *col_ptr.last().unwrap() && row_idx.last() == Some(&r) {
-                    *val.last_mut().unwrap() += v;
+                    sources.push((row_idx.len() - 1, src));
                 } else {
+                    sources.push((row_idx.len(), src));
                     row_idx.push(r);
-                    val.push(v);
                 }
             }
             col_ptr.push(row_idx.len());
             col.clear();
         };
         for j in 0..n {
-            col.extend(self.h_cols[j].iter().map(|&(i, k)| (i, q.h[k])));
-            col.push((j, q.delta));
+            col.extend(self.h_cols[j].iter().map(|&(i, k)| (i, Source::H(k))));
+            col.push((j, Source::Delta));
             col.extend(
                 self.j_cols[j]
                     .iter()
                     .filter(|e| slot[e.0] != usize::MAX)
-                    .map(|&(r, k)| (slot[r], q.j[k])),
+                    .map(|&(r, k)| (slot[r], Source::J(k))),
             );
             if bound_slot[j] != usize::MAX {
-                col.push((bound_slot[j], 1.0));
+                col.push((bound_slot[j], Source::One));
             }
             flush(&mut col);
         }
         for (k, a) in active.iter().enumerate() {
             if a.index < m {
-                col.extend(self.j_rows[a.index].iter().map(|&(c, kk)| (c, q.j[kk])));
+                col.extend(
+                    self.j_rows[a.index]
+                        .iter()
+                        .map(|&(c, kk)| (c, Source::J(kk))),
+                );
             } else {
-                col.push((a.index - m, 1.0));
+                col.push((a.index - m, Source::One));
             }
-            col.push((n + k, -REG));
+            col.push((n + k, Source::Reg));
             flush(&mut col);
         }
-        let symbolic = SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx);
-        SparseColMat::new(symbolic, val)
-    }
-
-    fn factorize(
-        &mut self,
-        a: SparseColMatRef<'_, usize, f64>,
-        active: &[Active],
-    ) -> Option<LuRef<'_, usize, f64>> {
-        let key: Vec<usize> = active.iter().map(|b| b.index).collect();
-        let hit = self.symbolic.iter().position(|(k, _)| *k == key);
-        let entry = match hit {
-            Some(i) => self.symbolic.remove(i),
-            None => {
-                // The supernodal LU bounds its fill by the pattern of AᵀA, which one dense
-                // row (a free final time touches every defect) makes dense: there the
-                // simplicial LU, which finds the fill as it goes, is 10× faster (Goddard HS
-                // N = 400). Without one, faer's heuristic still picks the simplicial LU, but
-                // the supernodal one is faster (it made the whole lifting solve 20 % faster).
-                let dim = a.ncols();
-                let dense = (0..dim).any(|j| a.row_idx_of_col_raw(j).len() > dense_len(dim));
-                let params = LuSymbolicParams {
-                    supernodal_flop_ratio_threshold: if dense {
-                        SupernodalThreshold::FORCE_SIMPLICIAL
-                    } else {
-                        SupernodalThreshold::FORCE_SUPERNODAL
-                    },
-                    ..Default::default()
-                };
-                (key, factorize_symbolic_lu(a.symbolic(), params).ok()?)
-            }
+        let nnz = row_idx.len();
+        let pattern = SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx);
+        // The supernodal LU bounds its fill by the pattern of AᵀA, which one dense row (a free
+        // final time touches every defect) makes dense: there the simplicial LU, which finds
+        // the fill as it goes, is 10× faster (Goddard HS N = 400). Without one, faer's
+        // heuristic still picks the simplicial LU, but the supernodal one is faster (it made
+        // the whole lifting solve 20 % faster).
+        let dense = (0..dim).any(|j| pattern.row_idx_of_col_raw(j).len() > dense_len(dim));
+        let params = LuSymbolicParams {
+            supernodal_flop_ratio_threshold: if dense {
+                SupernodalThreshold::FORCE_SIMPLICIAL
+            } else {
+                SupernodalThreshold::FORCE_SUPERNODAL
+            },
+            ..Default::default()
         };
-        self.symbolic.truncate(SYMBOLIC_CACHE - 1);
-        self.symbolic.insert(0, entry);
-        let symbolic = &self.symbolic[0].1;
-        // A fresh numeric part: faer's LU does not resize one that held a factorisation of
-        // another size.
-        self.numeric = NumericLu::new();
-        let mut mem = MemBuffer::new(
-            symbolic.factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
-        );
-        symbolic
-            .factorize_numeric_lu(
-                &mut self.numeric,
-                a,
-                Par::Seq,
-                MemStack::new(&mut mem),
-                Default::default(),
-            )
-            .ok()
+        let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).ok()?;
+        let mut face = Face {
+            key: active.iter().map(|a| a.index).collect(),
+            pattern,
+            symbolic,
+            h_map: Vec::new(),
+            j_map: Vec::new(),
+            delta_at: Vec::new(),
+            one_at: Vec::new(),
+            reg_at: Vec::new(),
+            values: vec![0.0; nnz],
+        };
+        for (at, src) in sources {
+            match src {
+                Source::H(k) => face.h_map.push((k, at)),
+                Source::J(k) => face.j_map.push((k, at)),
+                Source::Delta => face.delta_at.push(at),
+                Source::One => face.one_at.push(at),
+                Source::Reg => face.reg_at.push(at),
+            }
+        }
+        Some(face)
     }
 }
 

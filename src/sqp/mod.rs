@@ -469,6 +469,8 @@ impl<'a> Sqp<'a> {
         let mut last_alpha = 0.0;
         let mut last_dmax = 0.0;
         let mut watchdog = 0;
+        // The last line search failed on the unverified exact Hessian's step.
+        let mut exact_rejected = false;
         let mut last_convexity = convexify::Convexity::Clamped;
         let mut last_qp_iters = 0;
         let mut kkt;
@@ -603,7 +605,7 @@ impl<'a> Sqp<'a> {
                     ub: &ub,
                     tol: qp_tol,
                 };
-                trial = if local_phase {
+                trial = if local_phase && !exact_rejected {
                     self.qp.solve(&args.data(rho, delta)).ok()
                 } else {
                     None
@@ -836,13 +838,12 @@ impl<'a> Sqp<'a> {
                             && tht >= viol0
                         {
                             tried_soc = true;
-                            let soc = QpArgs { c: &[], ..qp_args };
                             if let Some((xc, thc, fc)) = self.second_order_correction(
-                                &soc,
+                                (&qp_args, &face),
                                 &p,
                                 &ct,
-                                &s.d,
-                                rho,
+                                &s,
+                                (rho, prox),
                                 &mut delta,
                                 &mut qp_total,
                                 observer,
@@ -882,6 +883,15 @@ impl<'a> Sqp<'a> {
                 watchdog = 0;
             }
             let Some((xn, a)) = accepted else {
+                // The unverified exact Hessian's step can be poor where the Hessian is
+                // indefinite off the face (lifting's paper variant: its violation grew
+                // quadratically along it): the convexified one gets its turn, with the box
+                // as it was.
+                if matches!(convexity, convexify::Convexity::Unverified(_)) && !exact_rejected {
+                    exact_rejected = true;
+                    observer.warn("line search failed on the exact Hessian's step; retrying with the convexified one");
+                    continue;
+                }
                 if trust > 1e-6 * self.set.trust_box {
                     trust *= 0.1;
                     observer.warn(&format!(
@@ -902,6 +912,7 @@ impl<'a> Sqp<'a> {
                 }
                 break;
             };
+            exact_rejected = false;
             last_alpha = a;
             last_dmax = a * dmax;
             // The step box follows the steps the line search accepts: it grows after full
@@ -1122,25 +1133,35 @@ impl<'a> Sqp<'a> {
         self.solve_qp(&fa, self.set.rho_max, &mut fdelta, qp_total, observer)
     }
 
-    /// Re-solves the QP with the constraints shifted by their curvature along `d`, so that
-    /// the corrected step satisfies them to second order; returns the corrected point with
-    /// its violation and objective.
+    /// Re-solves the QP with the constraints shifted by their curvature along the step
+    /// `step`, so that the corrected step satisfies them to second order; returns the
+    /// corrected point with its violation and objective.
+    ///
+    /// Only the constraints' values change, so the step's active set is nearly always the
+    /// correction's: polishing passes from it (on the subproblem's `face` form) solve the
+    /// correction with a factorisation or two, as IPOPT's correction reuses its KKT
+    /// factorisation. Clarabel solves it only when they do not settle.
     #[allow(clippy::too_many_arguments)]
     fn second_order_correction(
         &mut self,
-        a: &QpArgs,
+        (a, face): (&QpArgs, &QpArgs),
         p: &Point,
         c_trial: &[f64],
-        d: &[f64],
-        rho: f64,
+        step: &QpSolution,
+        (rho, prox): (f64, f64),
         delta: &mut f64,
         qp_total: &mut usize,
         observer: &mut dyn Observer,
     ) -> Option<(Vec<f64>, f64, f64)> {
-        let jd = self.jac_times(a.j, d);
+        let jd = self.jac_times(a.j, &step.d);
         let c_soc: Vec<f64> = (0..self.m).map(|i| c_trial[i] - jd[i]).collect();
-        let args = QpArgs { c: &c_soc, ..*a };
-        let s = self.solve_qp(&args, rho, delta, qp_total, observer)?;
+        let warm = self
+            .qp
+            .polish(&QpArgs { c: &c_soc, ..*face }.data(rho, prox), step);
+        let s = match warm {
+            Some(s) => s,
+            None => self.solve_qp(&QpArgs { c: &c_soc, ..*a }, rho, delta, qp_total, observer)?,
+        };
         let (xl, xu, _, _) = self.scaled_bounds();
         let xt: Vec<f64> = (0..self.n)
             .map(|j| (p.xs[j] + s.d[j]).clamp(xl[j], xu[j]))
