@@ -922,4 +922,47 @@ mod tests {
         assert!((p.lambda[0] - 0.5).abs() < 1e-10, "{:?}", p.lambda);
         assert!((p.z[0] - 0.5).abs() < 1e-10 && p.z[1] == 0.0, "{:?}", p.z);
     }
+
+    #[test]
+    fn a_bordered_face_solve_equals_a_factorisation_of_the_face() {
+        // Three variables, H with a coupling, two rows: factorise the face {row 0, d2 ≥ −1},
+        // then solve {row 1, d0 ≤ 0.5} (two added, two dropped) by the border, and compare
+        // with a fresh factorisation of that face.
+        let hess = [(0, 0), (1, 0), (1, 1), (2, 2)];
+        let jac = [(0, 0), (0, 1), (1, 1), (1, 2)];
+        let inf = f64::INFINITY;
+        let (cl, cu) = ([-inf, -inf], [1.0, 2.0]);
+        let q = data(
+            &[2.0, 0.5, 1.0, 3.0],
+            &[-1.0, 0.3, 0.7],
+            &[1.0, 2.0, -1.0, 1.0],
+            &[0.2, -0.1],
+            &cl,
+            &cu,
+            &[-10.0, -10.0, -1.0],
+            &[0.5, 10.0, 10.0],
+        );
+        let act = |index, target, side| Active {
+            index,
+            target,
+            side,
+        };
+        let base = [act(0, 1.0, Side::Upper), act(2 + 2, -1.0, Side::Lower)];
+        let face = [act(1, 2.0, Side::Upper), act(2, 0.5, Side::Upper)];
+        let mut bordered = ElasticQp::new(3, 2, &hess, &jac, &cl, &cu);
+        bordered.solve_face(&q, &base).expect("base face");
+        let b = bordered.solve_face(&q, &face).expect("bordered face");
+        assert_eq!(bordered.face_kkt.as_ref().unwrap().border.rows.len(), 4);
+        let mut fresh = ElasticQp::new(3, 2, &hess, &jac, &cl, &cu);
+        let f = fresh.solve_face(&q, &face).expect("factorised face");
+        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-12);
+        assert!(close(&b.0, &f.0) && close(&b.1, &f.1) && close(&b.2, &f.2));
+        // The face's constraints hold: row 1 (−0.1 − d1 + d2) at its upper side, d0 at its
+        // bound.
+        assert!((-b.0[1] + b.0[2] - 2.1).abs() < 1e-12 && (b.0[0] - 0.5).abs() < 1e-12);
+        assert!(
+            b.1[0] == 0.0 && b.2[2] == 0.0,
+            "dropped multipliers are zero"
+        );
+    }
 }
