@@ -415,11 +415,21 @@ enum Slot {
     Added(usize),
 }
 
+/// A row of the border: an added constraint (by its active index) or a dropped one (by its
+/// position in the base).
+#[derive(Clone, Copy, PartialEq)]
+enum BorderRow {
+    Added(usize),
+    Dropped(usize),
+}
+
 /// The current face as the base bordered by `[K Bᵀ; B −R]`: the added constraints' rows
 /// first, then one unit row per dropped constraint.
 #[derive(Default)]
 struct Border {
     slots: Vec<Slot>,
+    /// What each row of B is.
+    ids: Vec<BorderRow>,
     /// Rows of B: (position in the base system, value).
     rows: Vec<Vec<(usize, f64)>>,
     /// K⁻¹ Bᵀ and the LU factors of the Schur complement B K⁻¹ Bᵀ + R.
@@ -515,6 +525,7 @@ impl FaceKkt {
         let mut in_face = vec![false; base.len()];
         let mut slots = Vec::with_capacity(active.len());
         let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
+        let mut ids = Vec::new();
         for a in active {
             let bp = self.base_pos[a.index];
             if bp != usize::MAX {
@@ -522,6 +533,7 @@ impl FaceKkt {
                 slots.push(Slot::Base(bp));
             } else {
                 slots.push(Slot::Added(rows.len()));
+                ids.push(BorderRow::Added(a.index));
                 rows.push(if a.index < m {
                     self.j_rows[a.index]
                         .iter()
@@ -533,11 +545,10 @@ impl FaceKkt {
             }
         }
         let added = rows.len();
-        rows.extend(
-            (0..base.len())
-                .filter(|&bp| !in_face[bp])
-                .map(|bp| vec![(n + bp, 1.0)]),
-        );
+        for bp in (0..base.len()).filter(|&bp| !in_face[bp]) {
+            ids.push(BorderRow::Dropped(bp));
+            rows.push(vec![(n + bp, 1.0)]);
+        }
         let k = rows.len();
         if k > MAX_BORDER {
             return false;
@@ -545,14 +556,35 @@ impl FaceKkt {
         let (w, schur) = if k == 0 {
             (None, None)
         } else {
+            // Columns of K⁻¹ Bᵀ depend only on the base and the row: those the last border
+            // shares are kept (successive passes mostly add to it).
             let dim = n + base.len();
-            let mut w = Mat::<f64>::zeros(dim, k);
-            for (c, row) in rows.iter().enumerate() {
-                for &(i, v) in row {
-                    w[(i, c)] += v;
+            let last = &self.border;
+            let kept: Vec<Option<usize>> = ids
+                .iter()
+                .map(|id| last.w.as_ref().and(last.ids.iter().position(|l| l == id)))
+                .collect();
+            let fresh: Vec<usize> = (0..k).filter(|&c| kept[c].is_none()).collect();
+            let mut wf = Mat::<f64>::zeros(dim, fresh.len());
+            for (f, &c) in fresh.iter().enumerate() {
+                for &(i, v) in &rows[c] {
+                    wf[(i, f)] += v;
                 }
             }
-            self.base_solve(w.as_mut());
+            if !fresh.is_empty() {
+                self.base_solve(wf.as_mut());
+            }
+            let mut w = Mat::<f64>::zeros(dim, k);
+            let mut f = 0;
+            for c in 0..k {
+                match (kept[c], &last.w) {
+                    (Some(lc), Some(lw)) => (0..dim).for_each(|i| w[(i, c)] = lw[(i, lc)]),
+                    _ => {
+                        (0..dim).for_each(|i| w[(i, c)] = wf[(i, f)]);
+                        f += 1;
+                    }
+                }
+            }
             let mut s = Mat::<f64>::zeros(k, k);
             for (r, row) in rows.iter().enumerate() {
                 for c in 0..k {
@@ -574,6 +606,7 @@ impl FaceKkt {
         };
         self.border = Border {
             slots,
+            ids,
             rows,
             w,
             schur,
