@@ -74,16 +74,21 @@ pub fn jacobian_columns<F: LocalFunction>(
 }
 
 /// Outputs, the dense Jacobian (row-major `n_out × n_in`) and the Hessian of `Σ weights_i out_i`
-/// with respect to the variables `active` (dense, row-major `active.len()²`).
+/// with respect to the variables `active` (dense, row-major `active.len()²`; `hess` must come
+/// zeroed).
 ///
 /// Variables outside `active` must enter the weighted sum at most linearly (the caller knows
 /// this from the sparsity probe); their Jacobian columns are obtained by cheaper first-order
-/// passes.
+/// passes. `pairs` (row-major `n_in²`, from the probe; empty for "any pair") says which second
+/// derivatives can be non-zero: a block of `HK × HK` of them that holds none is not computed
+/// (lifting: the torques meet nothing but themselves, a quarter of the passes).
+#[allow(clippy::too_many_arguments)]
 pub fn jacobian_hessian<F: LocalFunction>(
     f: &F,
     w: &[f64],
     weights: &[f64],
     active: &[usize],
+    pairs: &[bool],
     out: &mut [f64],
     jac: &mut [f64],
     hess: &mut [f64],
@@ -110,6 +115,14 @@ pub fn jacobian_hessian<F: LocalFunction>(
     let mut od: Vec<H> = vec![HyperDualVec::from_re(0.0); no];
     for a in 0..chunks.len() {
         for b in a..chunks.len() {
+            // (Diagonal blocks are always computed: they give the active Jacobian columns.)
+            let structural = pairs.is_empty()
+                || chunks[a]
+                    .iter()
+                    .any(|&i| chunks[b].iter().any(|&j| pairs[i * ni + j]));
+            if a != b && !structural {
+                continue;
+            }
             for (i, wi) in wd.iter_mut().enumerate() {
                 *wi = HyperDualVec::from_re(w[i]);
             }
@@ -169,6 +182,9 @@ pub struct LocalPattern {
     pub jac: Vec<bool>,
     /// Variables that appear in some second derivative, ascending.
     pub hess_active: Vec<usize>,
+    /// Row-major `n_in × n_in`: the second derivatives of the weighted sum that can be
+    /// non-zero (empty: any of those of `hess_active`).
+    pub hess_pairs: Vec<bool>,
 }
 
 /// Probes the structure of `f` by exact derivatives at several points.
@@ -180,6 +196,7 @@ pub fn probe_pattern<F: LocalFunction>(f: &F, points: &[Vec<f64>]) -> LocalPatte
     let (ni, no) = (f.n_in(), f.n_out());
     let mut jac = vec![false; no * ni];
     let mut hess = vec![false; ni];
+    let mut pairs = vec![false; ni * ni];
     let all: Vec<usize> = (0..ni).collect();
     let mut out = vec![0.0; no];
     let mut j = vec![0.0; no * ni];
@@ -189,7 +206,8 @@ pub fn probe_pattern<F: LocalFunction>(f: &F, points: &[Vec<f64>]) -> LocalPatte
         let weights: Vec<f64> = (0..no)
             .map(|r| 1.0 + ((r + 1) as f64 * 0.618_034 + pi as f64 * 0.414_214).fract())
             .collect();
-        jacobian_hessian(f, w, &weights, &all, &mut out, &mut j, &mut h);
+        h.iter_mut().for_each(|v| *v = 0.0);
+        jacobian_hessian(f, w, &weights, &all, &[], &mut out, &mut j, &mut h);
         for (flag, v) in jac.iter_mut().zip(&j) {
             *flag |= *v != 0.0 && v.is_finite();
         }
@@ -198,6 +216,7 @@ pub fn probe_pattern<F: LocalFunction>(f: &F, points: &[Vec<f64>]) -> LocalPatte
                 if h[r * ni + c] != 0.0 && h[r * ni + c].is_finite() {
                     hess[r] = true;
                     hess[c] = true;
+                    pairs[r * ni + c] = true;
                 }
             }
         }
@@ -205,6 +224,7 @@ pub fn probe_pattern<F: LocalFunction>(f: &F, points: &[Vec<f64>]) -> LocalPatte
     LocalPattern {
         jac,
         hess_active: (0..ni).filter(|&i| hess[i]).collect(),
+        hess_pairs: pairs,
     }
 }
 
@@ -234,7 +254,16 @@ mod tests {
         let weights = [0.7, -1.3, 2.1];
         let active: Vec<usize> = (0..11).collect();
         let (mut out, mut jac, mut hess) = (vec![0.0; 3], vec![0.0; 33], vec![0.0; 121]);
-        jacobian_hessian(&f, &w, &weights, &active, &mut out, &mut jac, &mut hess);
+        jacobian_hessian(
+            &f,
+            &w,
+            &weights,
+            &active,
+            &[],
+            &mut out,
+            &mut jac,
+            &mut hess,
+        );
         let eval = |w: &[f64]| {
             let mut o = vec![0.0; 3];
             value(&f, w, &mut o);
@@ -319,8 +348,8 @@ mod tests {
         let act = vec![0, 1, 2, 4, 5, 9, 10];
         let (mut o1, mut j1, mut h1) = (vec![0.0; 3], vec![0.0; 33], vec![0.0; 121]);
         let (mut o2, mut j2, mut h2) = (vec![0.0; 3], vec![0.0; 33], vec![0.0; 49]);
-        jacobian_hessian(&Rosen, &w, &weights, &all, &mut o1, &mut j1, &mut h1);
-        jacobian_hessian(&Rosen, &w, &weights, &act, &mut o2, &mut j2, &mut h2);
+        jacobian_hessian(&Rosen, &w, &weights, &all, &[], &mut o1, &mut j1, &mut h1);
+        jacobian_hessian(&Rosen, &w, &weights, &act, &[], &mut o2, &mut j2, &mut h2);
         assert_eq!(o1, o2);
         assert_eq!(j1, j2);
         for (a, &i) in act.iter().enumerate() {
@@ -328,5 +357,60 @@ mod tests {
                 assert_eq!(h1[i * 11 + j], h2[a * act.len() + b]);
             }
         }
+    }
+
+    /// Two groups of variables that meet only within themselves: w0..w3 and w4..w7.
+    struct TwoGroups;
+    impl LocalFunction for TwoGroups {
+        fn n_in(&self) -> usize {
+            8
+        }
+        fn n_out(&self) -> usize {
+            2
+        }
+        fn eval<D: Scalar>(&self, w: &[D], out: &mut [D]) {
+            out[0] = w[0] * w[1] * w[2].sin() + w[3] * w[3];
+            out[1] = (w[4] * w[5]).exp() + w[6] * w[7] * w[7];
+        }
+    }
+
+    #[test]
+    fn structurally_zero_blocks_are_skipped_and_stay_zero() {
+        let pts: Vec<Vec<f64>> = (0..3)
+            .map(|k| (0..8).map(|i| 0.3 + 0.11 * (i + 2 * k) as f64).collect())
+            .collect();
+        let p = probe_pattern(&TwoGroups, &pts);
+        assert!(!p.hess_pairs[8 + 5] && p.hess_pairs[4 * 8 + 5] && p.hess_pairs[7 * 8 + 6]);
+        let w: Vec<f64> = (0..8).map(|i| 0.4 - 0.05 * i as f64).collect();
+        let weights = [1.5, -0.7];
+        let all: Vec<usize> = (0..8).collect();
+        let (mut o1, mut j1, mut h1) = (vec![0.0; 2], vec![0.0; 16], vec![0.0; 64]);
+        let (mut o2, mut j2, mut h2) = (vec![0.0; 2], vec![0.0; 16], vec![0.0; 64]);
+        jacobian_hessian(
+            &TwoGroups,
+            &w,
+            &weights,
+            &all,
+            &[],
+            &mut o1,
+            &mut j1,
+            &mut h1,
+        );
+        jacobian_hessian(
+            &TwoGroups,
+            &w,
+            &weights,
+            &all,
+            &p.hess_pairs,
+            &mut o2,
+            &mut j2,
+            &mut h2,
+        );
+        assert_eq!((o1, j1), (o2, j2));
+        assert_eq!(h1, h2);
+        assert!(
+            h1[2 * 8] != 0.0 && h1[5 * 8 + 4] != 0.0,
+            "the blocks that matter"
+        );
     }
 }

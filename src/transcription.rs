@@ -371,10 +371,12 @@ impl<'a, P: Problem> Transcription<'a, P> {
             point_pattern: LocalPattern {
                 jac: vec![],
                 hess_active: vec![],
+                hess_pairs: vec![],
             },
             boundary_pattern: LocalPattern {
                 jac: vec![],
                 hess_active: vec![],
+                hess_pairs: vec![],
             },
             contribs: Vec::new(),
             structure: Structure {
@@ -499,6 +501,10 @@ impl<'a, P: Problem> Transcription<'a, P> {
                     act.sort_unstable();
                     act.dedup();
                     q.hess_active = act;
+                    q.hess_pairs
+                        .iter_mut()
+                        .zip(&p.hess_pairs)
+                        .for_each(|(a, b)| *a |= *b);
                     q
                 }
             });
@@ -1108,6 +1114,7 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
                 &w,
                 &weights,
                 act,
+                &self.point_pattern.hess_pairs,
                 &mut o,
                 &mut jac,
                 &mut h,
@@ -1132,6 +1139,7 @@ impl<P: Problem> Nlp for Transcription<'_, P> {
             &bw,
             &bweights,
             bact,
+            &self.boundary_pattern.hess_pairs,
             &mut bo,
             &mut bj,
             &mut bh,

@@ -555,6 +555,7 @@ impl<'a, P: SecondOrder> SplineTranscription<'a, P> {
             pattern: LocalPattern {
                 jac: Vec::new(),
                 hess_active: Vec::new(),
+                hess_pairs: Vec::new(),
             },
         }
     }
@@ -937,6 +938,7 @@ impl<P: SecondOrder> Nlp for SplineTranscription<'_, P> {
                 &w,
                 &weights,
                 &l.pattern.hess_active,
+                &l.pattern.hess_pairs,
                 &mut o,
                 &mut jac,
                 &mut h,
