@@ -26,9 +26,7 @@
 mod common;
 
 use clarabel::algebra::CscMatrix;
-use clarabel::solver::{
-    DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-};
+use clarabel::solver::{DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT};
 use common::{Rng, quiet};
 use predyn::nlp::{Derivatives, Nlp};
 use predyn::problems::{self, lifting::LiftingParams};
@@ -485,18 +483,24 @@ fn clarabel_lq(lq: &Lq, intervals: usize) -> (f64, Vec<f64>) {
         .unwrap();
     let mut solver = DefaultSolver::new(&pm, &c, &am, &rhs, &cones, settings).unwrap();
     solver.solve();
-    assert!(
-        matches!(
-            solver.solution.status,
-            SolverStatus::Solved | SolverStatus::AlmostSolved
-        ),
-        "Clarabel: {:?}",
-        solver.solution.status
-    );
+    // Whatever its status, the answer is only a reference where it is feasible: the callers
+    // check that (`violation`).
     (
         solver.solution.obj_val + constant,
         solver.solution.x.clone(),
     )
+}
+
+/// The largest violation of `tr`'s constraints and bounds at `x`, in the problem's units.
+fn violation(tr: &Transcription<Lq>, x: &[f64]) -> f64 {
+    let mut c = vec![0.0; tr.m()];
+    if tr.eval(x, &mut c).is_err() {
+        return f64::INFINITY;
+    }
+    let ((cl, cu), (xl, xu)) = (tr.constraint_bounds(), tr.variable_bounds());
+    let rows = (0..tr.m()).map(|i| (cl[i] - c[i]).max(c[i] - cu[i]));
+    let bounds = (0..tr.n()).map(|j| (xl[j] - x[j]).max(x[j] - xu[j]));
+    rows.chain(bounds).fold(0.0, f64::max)
 }
 
 proptest! {
@@ -506,15 +510,25 @@ proptest! {
         let tr = Transcription::new(&lq, Method::Trapezoidal, intervals);
         let r = sqp::solve(&tr, &quiet(), &mut Silent);
         prop_assert_eq!(r.status, SqpStatus::Converged, "{:?}: {}", lq, r.message);
+        prop_assert!(violation(&tr, &r.x) <= 1e-6, "infeasible answer for {:?}", lq);
         let (obj, z) = clarabel_lq(&lq, intervals);
+        // On badly scaled cases Clarabel's answer at reduced accuracy can be infeasible, with
+        // a lower objective: only a feasible reference is compared. A feasible one bounds the
+        // optimum from above, so predyn's feasible answer may not be worse; where it is
+        // markedly better, the reference stopped short (seen at 20 000 cases: 2e-4 relative
+        // above predyn's KKT point), and the trajectories are not compared.
+        prop_assume!(violation(&tr, &z) <= 1e-6);
+        let tol = 1e-6 * obj.abs().max(1.0);
         prop_assert!(
-            (r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0),
+            r.objective <= obj + tol,
             "objective: predyn {} vs Clarabel {obj} for {lq:?}",
             r.objective
         );
-        let zmax = z.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
-        let diff = r.x.iter().zip(&z).fold(0.0_f64, |a, (p, q)| a.max((p - q).abs()));
-        prop_assert!(diff <= 1e-5 * zmax, "trajectories differ by {diff:.2e} for {lq:?}");
+        if r.objective >= obj - tol {
+            let zmax = z.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+            let diff = r.x.iter().zip(&z).fold(0.0_f64, |a, (p, q)| a.max((p - q).abs()));
+            prop_assert!(diff <= 1e-5 * zmax, "trajectories differ by {diff:.2e} for {lq:?}");
+        }
     }
 }
 
@@ -757,4 +771,75 @@ fn badly_scaled_lq_meets_the_tolerance() {
     assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
     assert!(r.iterations <= 20, "{} iterations", r.iterations);
     assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));
+}
+
+/// Found by `random_lq_problems_agree_with_clarabel` at about 10 700 cases: an unstable
+/// system with a bounded control whose states grow to ~4e5. Clarabel's answer (objective
+/// 7.9e9, below predyn's 1.15e10) was not a solution: it misses the initial condition by 0.09
+/// and the control bound by 0.03. predyn's point is feasible to 1e-10 and a KKT point of this
+/// convex problem, hence its optimum; the property test now compares only feasible
+/// references.
+#[test]
+fn unstable_bounded_lq_converges_where_the_reference_is_infeasible() {
+    let lq = Lq {
+        nx: 2,
+        nu: 1,
+        a: vec![
+            1.4167617632791283,
+            -1.4313942044143078,
+            -0.6484639515659327,
+            0.6630917294562341,
+        ],
+        b: vec![0.0, -0.8213663351487246],
+        q: vec![0.1, 0.0, 0.0, 0.1],
+        r: vec![0.1],
+        s: vec![0.0, 0.0],
+        target: vec![0.0, 0.0],
+        x0: vec![1.6296513709485108, 0.0],
+        u_max: Some(0.3),
+        duration: 2.8170822007458387,
+    };
+    let tr = Transcription::new(&lq, Method::Trapezoidal, 3);
+    let r = sqp::solve(&tr, &quiet(), &mut Silent);
+    assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
+    assert!(violation(&tr, &r.x) < 1e-8, "{:?}", r.kkt);
+    let (_, z) = clarabel_lq(&lq, 3);
+    assert!(violation(&tr, &z) > 1e-2);
+}
+
+/// Found by `random_lq_problems_agree_with_clarabel` at about 20 000 cases, and still open: a
+/// feasible problem (nothing constrains the final state) whose unstable states grow to ~1e4
+/// under a weak control; the SQP stalls with the penalty at its largest and reports it
+/// `Infeasible`.
+#[test]
+#[ignore = "known failure: reported Infeasible (see the doc comment)"]
+fn weakly_controlled_unstable_lq_is_feasible() {
+    let lq = Lq {
+        nx: 2,
+        nu: 1,
+        a: vec![
+            0.9890336067767316,
+            1.21247697517147,
+            1.3368539145135065,
+            1.4050010956722412,
+        ],
+        b: vec![0.0, 0.20917720571651283],
+        q: vec![0.1, 0.0, 0.0, 0.1],
+        r: vec![0.1],
+        s: vec![0.0, 0.0],
+        target: vec![0.0, 0.0],
+        x0: vec![0.0, 1.049329567171461],
+        u_max: Some(2.7889353196015567),
+        duration: 2.9339043503147537,
+    };
+    let r = (2..=8)
+        .map(|n| {
+            sqp::solve(
+                &Transcription::new(&lq, Method::Trapezoidal, n),
+                &quiet(),
+                &mut Silent,
+            )
+        })
+        .find(|r| r.status != SqpStatus::Converged);
+    assert!(r.is_none(), "{}", r.map(|r| r.message).unwrap_or_default());
 }
