@@ -81,7 +81,7 @@ pub fn jacobian_columns<F: LocalFunction>(
 /// this from the sparsity probe); their Jacobian columns are obtained by cheaper first-order
 /// passes. `pairs` (row-major `n_in²`, from the probe; empty for "any pair") says which second
 /// derivatives can be non-zero: a block of `HK × HK` of them that holds none is not computed
-/// (lifting: the torques meet nothing but themselves, a quarter of the passes).
+/// (lifting: the torques meet nothing but themselves, a third of the passes).
 #[allow(clippy::too_many_arguments)]
 pub fn jacobian_hessian<F: LocalFunction>(
     f: &F,

@@ -705,6 +705,42 @@ fn the_valid_file_parses() {
     assert_eq!(p, LiftingParams::default());
 }
 
+/// A two-state, one-control case of the shape `lq_strategy` draws (weights 0.1 on the
+/// states and the control, target 0), given by the drawn values.
+fn found_lq(
+    a: [f64; 4],
+    b: [f64; 2],
+    s: [f64; 2],
+    x0: [f64; 2],
+    u_max: Option<f64>,
+    duration: f64,
+) -> Lq {
+    Lq {
+        nx: 2,
+        nu: 1,
+        a: a.to_vec(),
+        b: b.to_vec(),
+        q: vec![0.1, 0.0, 0.0, 0.1],
+        r: vec![0.1],
+        s: s.to_vec(),
+        target: vec![0.0, 0.0],
+        x0: x0.to_vec(),
+        u_max,
+        duration,
+    }
+}
+
+/// The trapezoidal solve of `lq` on `intervals` intervals, asserted converged to Clarabel's
+/// objective.
+fn assert_agrees_with_clarabel(lq: &Lq, intervals: usize) -> sqp::SqpResult {
+    let tr = Transcription::new(lq, Method::Trapezoidal, intervals);
+    let r = sqp::solve(&tr, &quiet(), &mut Silent);
+    let (obj, _) = clarabel_lq(lq, intervals);
+    assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
+    assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));
+    r
+}
+
 /// Found by `random_lq_problems_agree_with_clarabel` (which once needed conditions on the
 /// growth and the mesh to pass):
 /// an uncontrolled (B = 0) unstable linear system whose trapezoidal step is nearly singular
@@ -715,29 +751,20 @@ fn the_valid_file_parses() {
 /// without slacks, whose multipliers are not bounded by a penalty.
 #[test]
 fn nearly_singular_trapezoidal_lq_is_feasible() {
-    let lq = Lq {
-        nx: 2,
-        nu: 1,
-        a: vec![
+    let lq = found_lq(
+        [
             0.17048782850920963,
             1.4883530862461076,
             1.2079046338864232,
             1.2123915075137308,
         ],
-        b: vec![0.0, 0.0],
-        q: vec![0.1, 0.0, 0.0, 0.1],
-        r: vec![0.1],
-        s: vec![3.698043986624767, 0.0],
-        target: vec![0.0, 0.0],
-        x0: vec![1.7839736748418296, 1.4088268146870158],
-        u_max: None,
-        duration: 2.6918522329480563,
-    };
-    let tr = Transcription::new(&lq, Method::Trapezoidal, 3);
-    let r = sqp::solve(&tr, &quiet(), &mut Silent);
-    let (obj, _) = clarabel_lq(&lq, 3);
-    assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
-    assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));
+        [0.0, 0.0],
+        [3.698043986624767, 0.0],
+        [1.7839736748418296, 1.4088268146870158],
+        None,
+        2.6918522329480563,
+    );
+    assert_agrees_with_clarabel(&lq, 3);
 }
 
 /// Found by `random_lq_problems_agree_with_clarabel` at 3000 cases: a solved point (objective
@@ -747,30 +774,21 @@ fn nearly_singular_trapezoidal_lq_is_feasible() {
 /// leaves equalities to the primal residual.
 #[test]
 fn badly_scaled_lq_meets_the_tolerance() {
-    let lq = Lq {
-        nx: 2,
-        nu: 1,
-        a: vec![
+    let lq = found_lq(
+        [
             1.3755814652910463,
             -1.0120304787887602,
             -1.0134182134804817,
             0.36849664556895273,
         ],
-        b: vec![0.0, -1.1804484231453025],
-        q: vec![0.1, 0.0, 0.0, 0.1],
-        r: vec![0.1],
-        s: vec![0.09935574902018042, 3.9084243737977813],
-        target: vec![0.0, 0.0],
-        x0: vec![1.4192017472532032, -1.1236272724124925],
-        u_max: Some(0.3),
-        duration: 2.782196566980786,
-    };
-    let tr = Transcription::new(&lq, Method::Trapezoidal, 3);
-    let r = sqp::solve(&tr, &quiet(), &mut Silent);
-    let (obj, _) = clarabel_lq(&lq, 3);
-    assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
+        [0.0, -1.1804484231453025],
+        [0.09935574902018042, 3.9084243737977813],
+        [1.4192017472532032, -1.1236272724124925],
+        Some(0.3),
+        2.782196566980786,
+    );
+    let r = assert_agrees_with_clarabel(&lq, 3);
     assert!(r.iterations <= 20, "{} iterations", r.iterations);
-    assert!((r.objective - obj).abs() <= 1e-6 * obj.abs().max(1.0));
 }
 
 /// Found by `random_lq_problems_agree_with_clarabel` at about 10 700 cases: an unstable
@@ -781,24 +799,19 @@ fn badly_scaled_lq_meets_the_tolerance() {
 /// references.
 #[test]
 fn unstable_bounded_lq_converges_where_the_reference_is_infeasible() {
-    let lq = Lq {
-        nx: 2,
-        nu: 1,
-        a: vec![
+    let lq = found_lq(
+        [
             1.4167617632791283,
             -1.4313942044143078,
             -0.6484639515659327,
             0.6630917294562341,
         ],
-        b: vec![0.0, -0.8213663351487246],
-        q: vec![0.1, 0.0, 0.0, 0.1],
-        r: vec![0.1],
-        s: vec![0.0, 0.0],
-        target: vec![0.0, 0.0],
-        x0: vec![1.6296513709485108, 0.0],
-        u_max: Some(0.3),
-        duration: 2.8170822007458387,
-    };
+        [0.0, -0.8213663351487246],
+        [0.0, 0.0],
+        [1.6296513709485108, 0.0],
+        Some(0.3),
+        2.8170822007458387,
+    );
     let tr = Transcription::new(&lq, Method::Trapezoidal, 3);
     let r = sqp::solve(&tr, &quiet(), &mut Silent);
     assert_eq!(r.status, SqpStatus::Converged, "{}", r.message);
@@ -814,24 +827,19 @@ fn unstable_bounded_lq_converges_where_the_reference_is_infeasible() {
 #[test]
 #[ignore = "known failure: reported Infeasible (see the doc comment)"]
 fn weakly_controlled_unstable_lq_is_feasible() {
-    let lq = Lq {
-        nx: 2,
-        nu: 1,
-        a: vec![
+    let lq = found_lq(
+        [
             0.9890336067767316,
             1.21247697517147,
             1.3368539145135065,
             1.4050010956722412,
         ],
-        b: vec![0.0, 0.20917720571651283],
-        q: vec![0.1, 0.0, 0.0, 0.1],
-        r: vec![0.1],
-        s: vec![0.0, 0.0],
-        target: vec![0.0, 0.0],
-        x0: vec![0.0, 1.049329567171461],
-        u_max: Some(2.7889353196015567),
-        duration: 2.9339043503147537,
-    };
+        [0.0, 0.20917720571651283],
+        [0.0, 0.0],
+        [0.0, 1.049329567171461],
+        Some(2.7889353196015567),
+        2.9339043503147537,
+    );
     let r = (2..=8)
         .map(|n| {
             sqp::solve(

@@ -294,8 +294,9 @@ impl ElasticQp {
             .iter()
             .enumerate()
             .for_each(|(p, a)| pos[a.index] = p);
+        let (hess, jac) = (&self.hess, &self.jac);
         let residual = |kkt: &FaceKkt, x: &[f64]| {
-            let kx = kkt.product(q, &pos, x);
+            let kx = kkt.product((hess, jac), q, &pos, x);
             let r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, v)| b - v).collect();
             let rmax = r.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             (r, rmax)
@@ -363,9 +364,6 @@ impl ElasticQp {
 pub(super) struct FaceKkt {
     n: usize,
     m: usize,
-    /// The patterns of H (one triangle) and J.
-    hess: Vec<(usize, usize)>,
-    jac: Vec<(usize, usize)>,
     /// Per column of the symmetric H: (row, index of the value in `QpData::h`), both halves.
     h_cols: Vec<Vec<(usize, usize)>>,
     /// Per column of J: (constraint row, index of the value in `QpData::j`).
@@ -398,6 +396,9 @@ struct Face {
     reg_at: Vec<usize>,
     values: Vec<f64>,
 }
+
+/// A (row, column) entry of a sparsity pattern.
+type Entry = (usize, usize);
 
 #[derive(Clone, Copy)]
 enum Source {
@@ -455,8 +456,6 @@ impl FaceKkt {
         FaceKkt {
             n,
             m,
-            hess: hess.to_vec(),
-            jac: jac.to_vec(),
             h_cols,
             j_cols,
             j_rows,
@@ -468,12 +467,19 @@ impl FaceKkt {
         }
     }
 
-    /// `K x` for the face's KKT matrix without regularisation; `pos[i]` is the position of
-    /// active index `i` in the face (`usize::MAX` if inactive).
-    fn product(&self, q: &QpData, pos: &[usize], x: &[f64]) -> Vec<f64> {
+    /// `K x` for the face's KKT matrix without regularisation, from the subproblem's patterns
+    /// of H (one triangle) and J; `pos[i]` is the position of active index `i` in the face
+    /// (`usize::MAX` if inactive).
+    fn product(
+        &self,
+        (hess, jac): (&[Entry], &[Entry]),
+        q: &QpData,
+        pos: &[usize],
+        x: &[f64],
+    ) -> Vec<f64> {
         let n = self.n;
         let mut y = vec![0.0; x.len()];
-        for (&(i, j), &h) in self.hess.iter().zip(q.h) {
+        for (&(i, j), &h) in hess.iter().zip(q.h) {
             y[i] += h * x[j];
             if i != j {
                 y[j] += h * x[i];
@@ -482,7 +488,7 @@ impl FaceKkt {
         for j in 0..n {
             y[j] += q.delta * x[j];
         }
-        for (&(r, c), &v) in self.jac.iter().zip(q.j) {
+        for (&(r, c), &v) in jac.iter().zip(q.j) {
             let p = pos[r];
             if p != usize::MAX {
                 y[c] += v * x[n + p];
