@@ -552,3 +552,39 @@ fn box_multipliers_do_not_hide_stationarity() {
     );
     assert_eq!(zmax, 0.0, "bound multipliers of unbounded variables");
 }
+
+/// min −x₀² + x₁² s.t. x₀ + x₁² ≤ 1, x₀ ≥ −0.5: the Hessian of the Lagrangian,
+/// diag(−2, 2 + 2λ), is indefinite everywhere, but positive definite (6) on the face of the
+/// constraint at the solution (1, 0), λ = 2.
+fn indefinite_on_a_face() -> Dense {
+    Dense::new(
+        (vec![-0.5, -INF], vec![INF, INF]),
+        (vec![-INF], vec![1.0]),
+        vec![0.9, 0.3],
+        vec!["x0 + x1^2 <= 1"],
+        |x| -x[0] * x[0] + x[1] * x[1],
+        |x| vec![-2.0 * x[0], 2.0 * x[1]],
+        |x| vec![x[0] + x[1] * x[1]],
+        |x| vec![1.0, 2.0 * x[1]],
+        |_, s, l| vec![-2.0 * s, 0.0, 0.0, 2.0 * s + 2.0 * l[0]],
+    )
+}
+
+/// Near the solution the exact Hessian's steps come from the warm start's polishing passes,
+/// checked for positive curvature on their face, without an interior-point solve.
+#[test]
+fn an_exact_hessian_indefinite_off_the_face_is_used_without_an_interior_point_solve() {
+    let r = sqp::solve(&indefinite_on_a_face(), &quiet(), &mut Silent);
+    assert_eq!(r.status, SqpStatus::Converged, "{}", show(&r));
+    assert!(
+        close(r.x[0], 1.0, 1e-8) && r.x[1].abs() < 1e-6,
+        "{}",
+        show(&r)
+    );
+    assert!(close(r.lambda[0], 2.0, 1e-6), "{}", show(&r));
+    let last = &r.history[r.history.len() - 2..];
+    for h in last {
+        assert!(h.exact_hessian, "{:?}", r.history);
+        assert_eq!(h.qp_iterations, 0, "{:?}", r.history);
+    }
+}

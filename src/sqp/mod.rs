@@ -205,7 +205,54 @@ fn model_is_exact(
     (f - f_model).abs() <= ROUNDING * (f_model - f0).abs() && c_error <= ROUNDING * c_change
 }
 
+/// The face of a subproblem's solution: the equality rows and the rows and bounds with
+/// nonzero multipliers.
+fn active_face(s: &QpSolution, cl: &[f64], cu: &[f64]) -> (Vec<bool>, Vec<bool>) {
+    let ymax = s
+        .lambda
+        .iter()
+        .chain(&s.z)
+        .fold(0.0_f64, |a, v| a.max(v.abs()));
+    let face = (0..cl.len())
+        .map(|i| cl[i] == cu[i] || s.lambda[i].abs() > 1e-8 * ymax)
+        .collect();
+    let held = s.z.iter().map(|v| v.abs() > 1e-8 * ymax).collect();
+    (face, held)
+}
+
 impl<'a> Sqp<'a> {
+    /// The exact subproblem's solution found by polishing passes from `start` (the warm
+    /// start): kept only if it is a KKT point within the penalty on whose face the exact
+    /// Hessian `exact` is positive definite, after a shift of at most [`FACE_MAX_SHIFT`]
+    /// (then the passes are repeated with the shifted Hessian). `face` is the subproblem in
+    /// the polishing passes' form.
+    fn exact_warm_start(
+        &mut self,
+        face: &QpArgs,
+        exact: &[f64],
+        start: &QpSolution,
+        (rho, prox): (f64, f64),
+    ) -> Option<QpSolution> {
+        let w = self
+            .qp
+            .polish(&face.data(rho, prox), start)
+            .filter(|w| shortcut::within(w, rho, self.set.rho_max))?;
+        let (rows, held) = active_face(&w, face.cl, face.cu);
+        let (h_shifted, shift) =
+            self.convex
+                .face(exact, face.j, &rows, &held, prox, FACE_MAX_SHIFT)?;
+        if shift == 0.0 {
+            return Some(w);
+        }
+        let shifted = QpArgs {
+            h: &h_shifted,
+            ..*face
+        };
+        self.qp
+            .polish(&shifted.data(rho, prox), &w)
+            .filter(|w| shortcut::within(w, rho, self.set.rho_max))
+    }
+
     fn new(nlp: &'a dyn Nlp, set: &'a SqpSettings) -> Self {
         let (n, m) = (nlp.n(), nlp.m());
         let (xl, xu) = nlp.variable_bounds();
@@ -588,11 +635,15 @@ impl<'a> Sqp<'a> {
             let qp_tol = (1e-3 * kkt.max()).clamp(1e-9, 1e-7);
             // The trial solve of an unverified exact subproblem, reused as the first solve.
             let mut trial: Option<QpSolution> = None;
+            let mut trial_polished = false;
+            shortcuts.next_iteration();
             if let convexify::Convexity::Unverified(_) = convexity {
-                // Only in the local phase (far from feasibility its steps can lead the
-                // iterates astray before the filter has a say), and after one trial solve
-                // without regularisation: the exact step is kept only if Clarabel solves the
-                // subproblem and the step descends on the merit function.
+                // A step of the exact Hessian where it is positive definite on the step's
+                // face: from the warm start's polishing passes when they settle on such a
+                // face. Otherwise, in the local phase only (far from feasibility an
+                // unverified step can lead the iterates astray before the filter has a say),
+                // Clarabel's solution of the exact subproblem, unregularised. Either is kept
+                // only if it descends on the merit function.
                 let local_phase = kkt.primal <= 1e-4;
                 let args = QpArgs {
                     h: &h,
@@ -605,11 +656,22 @@ impl<'a> Sqp<'a> {
                     ub: &ub,
                     tol: qp_tol,
                 };
-                trial = if local_phase && !exact_rejected {
-                    self.qp.solve(&args.data(rho, delta)).ok()
-                } else {
-                    None
-                };
+                if !exact_rejected && iter > 1 && shortcuts.exact_due() {
+                    // Their point is a strict local solution of the exact subproblem, at the
+                    // cost of a few factorisations instead of an interior-point solve.
+                    let face = QpArgs {
+                        h: &self.convex.without_augmentation(&h),
+                        g: &g,
+                        ..args
+                    };
+                    trial =
+                        self.exact_warm_start(&face, &exact, &shortcuts.start(&lam), (rho, prox));
+                    trial_polished = trial.is_some();
+                    shortcuts.exact_outcome(trial_polished);
+                }
+                if trial.is_none() && local_phase && !exact_rejected {
+                    trial = self.qp.solve(&args.data(rho, delta)).ok();
+                }
                 trial = trial.filter(|t| {
                     qp_total += t.iterations as usize;
                     let gd: f64 = g.iter().zip(&t.d).map(|(a, b)| a * b).sum();
@@ -743,7 +805,7 @@ impl<'a> Sqp<'a> {
             }
             // Refine the interior-point answer on its active set (not for an unverified
             // Hessian: on a face where it is indefinite the exact KKT point is a saddle).
-            let mut polished = warm_used;
+            let mut polished = warm_used || trial_polished;
             if !warm_used
                 && !feasibility
                 && !matches!(convexity, convexify::Convexity::Unverified(_))
@@ -758,15 +820,7 @@ impl<'a> Sqp<'a> {
             // a small shift δ; the step is kept if it solves the exact subproblem on that
             // face: multipliers of the right signs, everything else feasible.
             if !feasibility && convexity == convexify::Convexity::Clamped {
-                let ymax = s
-                    .lambda
-                    .iter()
-                    .chain(&s.z)
-                    .fold(0.0_f64, |a, v| a.max(v.abs()));
-                let face: Vec<bool> = (0..self.m)
-                    .map(|i| cl[i] == cu[i] || s.lambda[i].abs() > 1e-8 * ymax)
-                    .collect();
-                let held: Vec<bool> = s.z.iter().map(|v| v.abs() > 1e-8 * ymax).collect();
+                let (face, held) = active_face(&s, cl, cu);
                 if let Some((h_face, shift)) =
                     self.convex
                         .face(&exact, &jv, &face, &held, prox, FACE_MAX_SHIFT)

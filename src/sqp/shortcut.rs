@@ -8,7 +8,9 @@
 //!   N = 50: 37 of 67). The subproblem is strictly convex, so the point is the one Clarabel
 //!   and polishing would have found. After k failures in a row the next attempt waits k
 //!   iterations (up to 4): where the active set keeps changing (the glider) failed passes
-//!   cost more than they save.
+//!   cost more than they save. The SQP tries the same warm start on the subproblem with
+//!   the exact Hessian where that is not provably convex (with its own count of failures),
+//!   and keeps the point if the Hessian is positive definite on its face.
 //! - **Without slacks.** Next, when the last subproblem was consistent (or the penalty is at
 //!   its largest), the subproblem in its plain form: then it is the SQP step at a fraction of
 //!   the elastic form's cost. When Clarabel proves it inconsistent, the next attempt waits for
@@ -34,16 +36,34 @@ pub(super) struct Shortcuts {
     consistent: bool,
     /// The plain form's multipliers were not unique: it is not tried below ρ_max any more.
     degenerate: bool,
-    /// Iterations before the next warm start, and failures in a row.
-    wait: u32,
-    fails: u32,
+    /// When to try the warm start of the subproblem, and of its exact-Hessian form.
+    warm: Backoff,
+    exact: Backoff,
     /// The last subproblem's bound multipliers, the step box's included.
     z: Vec<f64>,
     /// This iteration tried the plain form and did not keep it.
     inconsistent: bool,
 }
 
-fn within(s: &QpSolution, rho: f64, rho_max: f64) -> bool {
+/// After k failures in a row the next attempt waits k iterations (up to [`MAX_WAIT`]).
+#[derive(Default)]
+struct Backoff {
+    wait: u32,
+    fails: u32,
+}
+
+impl Backoff {
+    fn outcome(&mut self, settled: bool) {
+        if settled {
+            self.fails = 0;
+        } else {
+            self.fails = (self.fails + 1).min(MAX_WAIT);
+            self.wait = self.fails;
+        }
+    }
+}
+
+pub(super) fn within(s: &QpSolution, rho: f64, rho_max: f64) -> bool {
     let lmax = s.lambda.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
     lmax < rho || rho >= rho_max
 }
@@ -53,8 +73,8 @@ impl Shortcuts {
         Shortcuts {
             consistent: true,
             degenerate: false,
-            wait: 0,
-            fails: 0,
+            warm: Backoff::default(),
+            exact: Backoff::default(),
             z: vec![0.0; n],
             inconsistent: false,
         }
@@ -79,29 +99,17 @@ impl Shortcuts {
     ) -> Option<(QpSolution, bool)> {
         let rho = plain.rho;
         self.inconsistent = false;
-        self.wait = self.wait.saturating_sub(1);
         if !available {
             self.consistent = false;
             return None;
         }
-        if warm_ok && self.consistent && self.wait == 0 {
-            let start = QpSolution {
-                d: vec![0.0; self.z.len()],
-                s: vec![0.0; lambda.len()],
-                lambda: lambda.to_vec(),
-                z: self.z.clone(),
-                iterations: 0,
-                status: SolverStatus::Solved,
-            };
-            match qp.polish(face, &start).filter(|w| within(w, rho, rho_max)) {
-                Some(w) => {
-                    self.fails = 0;
-                    return Some((w, true));
-                }
-                None => {
-                    self.fails = (self.fails + 1).min(MAX_WAIT);
-                    self.wait = self.fails;
-                }
+        if warm_ok && self.consistent && self.warm.wait == 0 {
+            let w = qp
+                .polish(face, &self.start(lambda))
+                .filter(|w| within(w, rho, rho_max));
+            self.warm.outcome(w.is_some());
+            if let Some(w) = w {
+                return Some((w, true));
             }
         }
         if !((self.consistent && !self.degenerate) || rho >= rho_max) {
@@ -122,6 +130,36 @@ impl Shortcuts {
         self.consistent = kept.is_some();
         self.inconsistent = kept.is_none();
         kept.map(|c| (c, false))
+    }
+
+    /// Called once per iteration, before any warm start.
+    pub(super) fn next_iteration(&mut self) {
+        self.warm.wait = self.warm.wait.saturating_sub(1);
+        self.exact.wait = self.exact.wait.saturating_sub(1);
+    }
+
+    /// Whether a warm start of the exact-Hessian subproblem is worth trying: the last
+    /// subproblem was consistent and the wait after failed ones is over.
+    pub(super) fn exact_due(&self) -> bool {
+        self.consistent && self.exact.wait == 0
+    }
+
+    /// Records whether the exact-Hessian warm start gave the step.
+    pub(super) fn exact_outcome(&mut self, settled: bool) {
+        self.exact.outcome(settled);
+    }
+
+    /// The warm start of the polishing passes: d = 0 and the last subproblem's multipliers,
+    /// those of the step box included.
+    pub(super) fn start(&self, lambda: &[f64]) -> QpSolution {
+        QpSolution {
+            d: vec![0.0; self.z.len()],
+            s: vec![0.0; lambda.len()],
+            lambda: lambda.to_vec(),
+            z: self.z.clone(),
+            iterations: 0,
+            status: SolverStatus::Solved,
+        }
     }
 
     /// After this iteration's subproblem is solved, whichever way: an elastic answer without
