@@ -10,6 +10,7 @@
 use predyn::problems;
 use predyn::reference::{self, Reference};
 use predyn::solution::Solution;
+use predyn::sqp::SqpSettings;
 use predyn::transcription::Method;
 
 /// A value rounded to `digits` significant digits; values below `1e-6` in magnitude print 0
@@ -83,6 +84,15 @@ fn solve_and_compare(problem: &str) -> Solution {
             method.short(),
             s.status,
             s.iterations,
+            s.message
+        );
+        // One that can get no better ends 15 iterations after its best iterate, not at the
+        // iteration limit (Goddard HS N = 400 and the glider trapezoidal N = 400 did).
+        assert!(
+            s.iterations < SqpSettings::default().max_iter,
+            "{problem} {} N = {n}: {:?} at the iteration limit: {}",
+            method.short(),
+            s.status,
             s.message
         );
         for r in refs

@@ -152,6 +152,9 @@ const STALL_VIOLATION: f64 = 1e-2;
 /// Largest shift δ (scaled) that may make the exact Hessian positive definite on a
 /// subproblem's face; beyond it, the step of the clamped Hessian stands.
 const FACE_MAX_SHIFT: f64 = 1e-2;
+/// Iterations without a better iterate after which a solve whose best iterate meets
+/// `acceptable_tol` ends `Acceptable` (IPOPT's `acceptable_iter` is 15 too).
+const ACCEPTABLE_ITER: usize = 15;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
 
@@ -561,6 +564,19 @@ impl<'a> Sqp<'a> {
             history.push(log);
             if kkt.max() <= self.set.tol {
                 status = SqpStatus::Converged;
+                break;
+            }
+            // No progress beyond an acceptable point: the glider at trapezoidal N = 400 took
+            // steps of 1e-13 for 300 iterations, each accepted, none better.
+            if let Some(b) = &best
+                && b.kkt.max() <= self.set.acceptable_tol
+                && iter >= b.iter + ACCEPTABLE_ITER
+            {
+                status = SqpStatus::Acceptable;
+                message = format!(
+                    "no iterate better than that of iteration {} in the last {ACCEPTABLE_ITER} iterations",
+                    b.iter
+                );
                 break;
             }
             // Stalled infeasibility: the penalty has put feasibility far above the objective,
@@ -1071,7 +1087,10 @@ impl<'a> Sqp<'a> {
         let mut xs = p.xs;
         let mut c = p.c;
         let mut objective = p.d.f;
-        if let (SqpStatus::IterationLimit | SqpStatus::NumericalFailure, Some(b)) = (status, best)
+        if let (
+            SqpStatus::IterationLimit | SqpStatus::NumericalFailure | SqpStatus::Acceptable,
+            Some(b),
+        ) = (status, best)
             && self.better(&b.kkt, &kkt)
         {
             message = format!(
