@@ -6,9 +6,9 @@
 //!   step box included) and d = 0. They often settle on this subproblem's KKT point, which
 //!   then costs a few sparse factorisations instead of an interior-point solve (lifting
 //!   N = 50: 28 of 55, with the exact-Hessian form below). The subproblem is strictly
-//!   convex, so the point is the one Clarabel and polishing would have found. After k failures in a row the next attempt waits k
-//!   iterations (up to 4): where the active set keeps changing (the glider) failed passes
-//!   cost more than they save. The SQP tries the same warm start on the subproblem with
+//!   convex, so the point is the one Clarabel and polishing would have found. After k
+//!   failures in a row the next attempt waits k iterations (up to 4): where the active set
+//!   keeps changing (the glider) failed passes cost more than they save. The SQP tries the same warm start on the subproblem with
 //!   the exact Hessian where that is not provably convex (with its own count of failures),
 //!   and keeps the point if the Hessian is positive definite on its face.
 //! - **Without slacks.** Next, when the last subproblem was consistent (or the penalty is at
