@@ -187,6 +187,25 @@ pub struct LocalPattern {
     pub hess_pairs: Vec<bool>,
 }
 
+impl LocalPattern {
+    /// The union of two patterns of the same function (probes at different points).
+    pub fn merge(&mut self, other: &LocalPattern) {
+        self.jac
+            .iter_mut()
+            .zip(&other.jac)
+            .for_each(|(a, b)| *a |= *b);
+        self.hess_pairs
+            .iter_mut()
+            .zip(&other.hess_pairs)
+            .for_each(|(a, b)| *a |= *b);
+        let n = (self.hess_pairs.len() as f64).sqrt() as usize;
+        let pairs = &self.hess_pairs;
+        self.hess_active = (0..n)
+            .filter(|&i| (0..n).any(|j| pairs[i * n + j] || pairs[j * n + i]))
+            .collect();
+    }
+}
+
 /// Probes the structure of `f` by exact derivatives at several points.
 ///
 /// An entry is structural when it is non-zero at any of the points (the caller draws them at

@@ -495,16 +495,7 @@ impl<'a, P: Problem> Transcription<'a, P> {
             pat = Some(match pat {
                 None => p,
                 Some(mut q) => {
-                    q.jac.iter_mut().zip(&p.jac).for_each(|(a, b)| *a |= *b);
-                    let mut act: Vec<usize> = q.hess_active.clone();
-                    act.extend(p.hess_active);
-                    act.sort_unstable();
-                    act.dedup();
-                    q.hess_active = act;
-                    q.hess_pairs
-                        .iter_mut()
-                        .zip(&p.hess_pairs)
-                        .for_each(|(a, b)| *a |= *b);
+                    q.merge(&p);
                     q
                 }
             });

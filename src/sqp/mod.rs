@@ -26,7 +26,7 @@ use shortcut::Shortcuts;
 use std::time::Instant;
 
 /// How a solve ended. Every status comes with an iterate: the last one, or for
-/// `IterationLimit` and `NumericalFailure` the best one.
+/// `Acceptable`, `IterationLimit` and `NumericalFailure` the best one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum SqpStatus {
@@ -910,7 +910,7 @@ impl<'a> Sqp<'a> {
                             tried_soc = true;
                             if let Some((xc, thc, fc)) = self.second_order_correction(
                                 (&qp_args, &face),
-                                &p,
+                                (&p, xl, xu),
                                 &ct,
                                 &s,
                                 (rho, prox),
@@ -1218,7 +1218,7 @@ impl<'a> Sqp<'a> {
     fn second_order_correction(
         &mut self,
         (a, face): (&QpArgs, &QpArgs),
-        p: &Point,
+        (p, xl, xu): (&Point, &[f64], &[f64]),
         c_trial: &[f64],
         step: &QpSolution,
         (rho, prox): (f64, f64),
@@ -1235,7 +1235,6 @@ impl<'a> Sqp<'a> {
             Some(s) => s,
             None => self.solve_qp(&QpArgs { c: &c_soc, ..*a }, rho, delta, qp_total, observer)?,
         };
-        let (xl, xu, _, _) = self.scaled_bounds();
         let xt: Vec<f64> = (0..self.n)
             .map(|j| (p.xs[j] + s.d[j]).clamp(xl[j], xu[j]))
             .collect();

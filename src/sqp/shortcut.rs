@@ -8,9 +8,10 @@
 //!   N = 50: 28 of 55, with the exact-Hessian form below). The subproblem is strictly
 //!   convex, so the point is the one Clarabel and polishing would have found. After k
 //!   failures in a row the next attempt waits k iterations (up to 4): where the active set
-//!   keeps changing (the glider) failed passes cost more than they save. The SQP tries the same warm start on the subproblem with
-//!   the exact Hessian where that is not provably convex (with its own count of failures),
-//!   and keeps the point if the Hessian is positive definite on its face.
+//!   keeps changing (the glider) failed passes cost more than they save. The SQP tries the
+//!   same warm start on the subproblem with the exact Hessian where that is not provably
+//!   convex (with its own count of failures), and keeps the point if the Hessian is
+//!   positive definite on its face.
 //! - **Without slacks.** Next, when the last subproblem was consistent (or the penalty is at
 //!   its largest), the subproblem in its plain form: then it is the SQP step at a fraction of
 //!   the elastic form's cost. When Clarabel proves it inconsistent, the next attempt waits for
