@@ -26,11 +26,21 @@ fn round(v: f64, digits: usize) -> String {
 /// The snapshot text: status, objective, final time, and the states (6 digits) and controls
 /// (4 digits, when `controls`) at the fractions `at` of the horizon.
 fn summary(s: &Solution, at: &[f64], controls: bool) -> String {
-    summary_digits(s, at, controls, 6)
+    summary_digits(s, at, controls, (6, 8))
 }
 
-/// [`summary`] with states to `digits` significant digits and controls to `digits − 2`.
-fn summary_digits(s: &Solution, at: &[f64], controls: bool, digits: usize) -> String {
+/// [`summary`] with states to `digits` significant digits, controls to `digits − 2` and the final
+/// time to `tf_digits` (the sampling instants, fractions of it, to one digit less and at most
+/// 6). A state
+/// below the resolution of its largest value on the trajectory at those digits prints 0: it
+/// is zero at that precision (Goddard's v(tf), zero at the apex, is 6e-6 at N = 400, and its
+/// rounding noise at 6e-6 would fail the snapshot on no real change).
+fn summary_digits(
+    s: &Solution,
+    at: &[f64],
+    controls: bool,
+    (digits, tf_digits): (usize, usize),
+) -> String {
     let mut out = format!(
         "problem: {} ({} N = {})\nstatus: {:?}\nobjective: {}\nfinal time: {}\n",
         s.problem,
@@ -38,15 +48,21 @@ fn summary_digits(s: &Solution, at: &[f64], controls: bool, digits: usize) -> St
         s.intervals,
         s.status,
         round(s.objective, 8),
-        round(s.final_time, 8)
+        round(s.final_time, tf_digits)
     );
     let t0 = s.time[0];
     for &f in at {
         let t = t0 + f * (s.final_time - t0);
         let (x, u) = s.sample(t);
-        let mut line = format!("t = {}:", round(t, 6));
-        for (n, v) in s.state_names.iter().zip(&x) {
-            line.push_str(&format!(" {n} = {}", round(*v, digits)));
+        let mut line = format!("t = {}:", round(t, (tf_digits - 1).min(6)));
+        for (k, (n, v)) in s.state_names.iter().zip(&x).enumerate() {
+            let largest = s.states.iter().fold(0.0_f64, |a, x| a.max(x[k].abs()));
+            let v = if v.abs() < largest * 10f64.powi(1 - digits as i32) {
+                0.0
+            } else {
+                *v
+            };
+            line.push_str(&format!(" {n} = {}", round(v, digits)));
         }
         if controls {
             for (n, v) in s.control_names.iter().zip(&u) {
@@ -170,8 +186,10 @@ fn goddard() {
     assert!((m_f - 0.6).abs() < 1e-9);
     assert!((s.controls[0][0] - 3.5).abs() < 1e-6);
     assert!(s.controls.last().unwrap()[0].abs() < 1e-6);
-    // The thrust on the singular arc is poorly determined: states only.
-    insta::assert_snapshot!(summary(&s, &FRACTIONS, false));
+    // The thrust on the singular arc is poorly determined: states only. So is the final time
+    // (h is flat in it at the apex, where v = 0: two converged solves differed by 3e-6 in
+    // tf), hence 4 digits, 5 for tf.
+    insta::assert_snapshot!(summary_digits(&s, &FRACTIONS, false, (4, 5)));
 }
 
 #[test]
@@ -203,7 +221,7 @@ fn bryson_denham() {
     assert!((s.sample(t).0[0] - x_exact).abs() < 1e-5);
     // The arcs are weakly determined at the 1e-5 level (see above): 4 digits, and no sample
     // inside the constrained arc, which the assertions cover.
-    insta::assert_snapshot!(summary_digits(&s, &[0.0, 0.15, 0.85, 1.0], true, 4));
+    insta::assert_snapshot!(summary_digits(&s, &[0.0, 0.15, 0.85, 1.0], true, (4, 8)));
 }
 
 #[test]

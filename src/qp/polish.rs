@@ -81,6 +81,23 @@ fn predicted(y: f64, v: f64, lo: f64, hi: f64) -> Option<(Side, f64)> {
     }
 }
 
+/// How many constraints are in one of two active sets (both sorted by index) and not the
+/// other, or on another side.
+fn changed(a: &[Active], b: &[Active]) -> usize {
+    let (mut i, mut j, mut n) = (0, 0, 0);
+    while i < a.len() && j < b.len() {
+        match a[i].index.cmp(&b[j].index) {
+            std::cmp::Ordering::Less => (i, n) = (i + 1, n + 1),
+            std::cmp::Ordering::Greater => (j, n) = (j + 1, n + 1),
+            std::cmp::Ordering::Equal => {
+                n += usize::from(a[i] != b[j]);
+                (i, j) = (i + 1, j + 1);
+            }
+        }
+    }
+    n + (a.len() - i) + (b.len() - j)
+}
+
 impl ElasticQp {
     /// The exact solution of `q` found from the interior-point solution `sol` by a few passes
     /// of a primal-dual active-set method (Hintermüller, Ito and Kunisch 2002), or `None` if
@@ -95,8 +112,20 @@ impl ElasticQp {
         }
         let (mut d, mut lambda, mut z) = (sol.d.clone(), sol.lambda.clone(), sol.z.clone());
         let mut last: Option<Vec<Active>> = None;
+        let mut last_change = usize::MAX;
         for _ in 0..MAX_PASSES {
             let active = self.predicted_active(q, &d, &lambda, &z);
+            if let Some(l) = &last {
+                // Passes that settle change fewer constraints each time. Growing changes
+                // beyond a border's size mean a face step far past the subproblem's
+                // solution (lifting HS N = 100: thousands of constraints by the third pass,
+                // each such face a large factorisation): give up at once.
+                let change = changed(l, &active);
+                if change > last_change && change > MAX_BORDER {
+                    return None;
+                }
+                last_change = change;
+            }
             if last.as_ref() == Some(&active) {
                 return self
                     .is_kkt_point(q, &active, &d, &lambda, &z)
@@ -275,9 +304,7 @@ impl ElasticQp {
             .get_or_insert_with(|| FaceKkt::new(n, m, &self.hess, &self.jac));
         kkt.prepare(q, active)?;
         let mut rhs = vec![0.0; dim];
-        for j in 0..n {
-            rhs[j] = -q.g[j];
-        }
+        rhs[..n].iter_mut().zip(q.g).for_each(|(r, g)| *r = -g);
         for (k, a) in active.iter().enumerate() {
             rhs[n + k] = if a.index < m {
                 a.target - q.c[a.index]
@@ -750,7 +777,7 @@ impl FaceKkt {
             col_ptr.push(row_idx.len());
             col.clear();
         };
-        for j in 0..n {
+        for (j, &bs) in bound_slot.iter().enumerate() {
             col.extend(self.h_cols[j].iter().map(|&(i, k)| (i, Source::H(k))));
             col.push((j, Source::Delta));
             col.extend(
@@ -759,8 +786,8 @@ impl FaceKkt {
                     .filter(|e| slot[e.0] != usize::MAX)
                     .map(|&(r, k)| (slot[r], Source::J(k))),
             );
-            if bound_slot[j] != usize::MAX {
-                col.push((bound_slot[j], Source::One));
+            if bs != usize::MAX {
+                col.push((bs, Source::One));
             }
             flush(&mut col);
         }
@@ -1003,5 +1030,21 @@ mod tests {
             b.1[0] == 0.0 && b.2[2] == 0.0,
             "dropped multipliers are zero"
         );
+    }
+
+    #[test]
+    fn changed_counts_constraints_added_dropped_or_moved_to_the_other_side() {
+        let at = |index, side| Active {
+            index,
+            target: 0.0,
+            side,
+        };
+        let a = [at(0, Side::Equal), at(2, Side::Upper), at(5, Side::Lower)];
+        let b = [at(0, Side::Equal), at(2, Side::Lower), at(7, Side::Upper)];
+        // 2 changed side, 5 dropped, 7 added.
+        assert_eq!(changed(&a, &b), 3);
+        assert_eq!(changed(&b, &a), 3);
+        assert_eq!(changed(&a, &a), 0);
+        assert_eq!(changed(&a, &[]), 3);
     }
 }

@@ -3,11 +3,13 @@
 //! set, cheaper solves first where the last subproblem allows them (`shortcut.rs`), an
 //! objective-free feasibility step where even the largest penalty is too small, a filter
 //! line search with a second-order correction, an adaptive step box, and
-//! termination on scaled KKT residuals. A failed solve returns its best iterate.
+//! termination on scaled KKT residuals (or at an acceptable point where the solve stalls,
+//! `acceptable.rs`). A failed solve returns its best iterate.
 //!
 //! It knows nothing of optimal control: problems, transcriptions and multibody models are
 //! all behind the [`Nlp`] trait.
 
+mod acceptable;
 mod convexify;
 mod filter;
 mod log;
@@ -19,6 +21,7 @@ pub use settings::SqpSettings;
 
 use crate::nlp::{Derivatives, EvalError, Nlp};
 use crate::qp::{ElasticQp, QpData, QpSolution};
+use acceptable::{ACCEPTABLE_ITER, AcceptableWatch};
 use clarabel::solver::SolverStatus;
 use filter::{Filter, Verdict};
 use serde::{Deserialize, Serialize};
@@ -152,9 +155,6 @@ const STALL_VIOLATION: f64 = 1e-2;
 /// Largest shift δ (scaled) that may make the exact Hessian positive definite on a
 /// subproblem's face; beyond it, the step of the clamped Hessian stands.
 const FACE_MAX_SHIFT: f64 = 1e-2;
-/// Iterations without a better iterate after which a solve whose best iterate meets
-/// `acceptable_tol` ends `Acceptable` (IPOPT's `acceptable_iter` is 15 too).
-const ACCEPTABLE_ITER: usize = 15;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
 
@@ -527,6 +527,7 @@ impl<'a> Sqp<'a> {
         let mut best: Option<Best> = None;
         let mut thetas: Vec<f64> = Vec::new();
         let mut iter = 0;
+        let mut acceptable = AcceptableWatch::default();
         let mut shortcuts = Shortcuts::new(self.n);
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
@@ -566,15 +567,18 @@ impl<'a> Sqp<'a> {
                 status = SqpStatus::Converged;
                 break;
             }
-            // No progress beyond an acceptable point: the glider at trapezoidal N = 400 took
-            // steps of 1e-13 for 300 iterations, each accepted, none better.
+            // No progress among feasible points (`acceptable`).
             if let Some(b) = &best
-                && b.kkt.max() <= self.set.acceptable_tol
-                && iter >= b.iter + ACCEPTABLE_ITER
+                && acceptable.stalled(
+                    iter,
+                    kkt.primal,
+                    (b.iter, b.kkt.max()),
+                    self.set.acceptable_tol,
+                )
             {
                 status = SqpStatus::Acceptable;
                 message = format!(
-                    "no iterate better than that of iteration {} in the last {ACCEPTABLE_ITER} iterations",
+                    "no iterate better than that of iteration {} in the last {ACCEPTABLE_ITER} iterations, all feasible within the acceptable tolerance",
                     b.iter
                 );
                 break;

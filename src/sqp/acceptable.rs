@@ -1,0 +1,78 @@
+//! Ending a solve that no longer makes progress at an acceptable point (IPOPT's
+//! `acceptable_iter`, adapted to a solver that returns its best iterate).
+//!
+//! The solve ends `Acceptable` when its best iterate meets `acceptable_tol` and the last
+//! [`ACCEPTABLE_ITER`] iterates, each feasible within `acceptable_tol`, were none of them
+//! better. The glider at trapezoidal N = 400 took steps of 1e-13 for 300 iterations, each
+//! accepted, none better; Goddard at Hermite–Simpson N = 400 stays feasible with a dual
+//! residual stuck near 1e-4 (its singular arc). The feasibility of every one of those iterates
+//! matters: lifting at Hermite–Simpson N = 200 has an acceptable best iterate and then
+//! converges through less feasible iterates that lower the objective; ending it there
+//! returned J 1.2e-6 above the optimum.
+
+/// Iterates without a better one after which a stalled solve ends (IPOPT's default too).
+pub(super) const ACCEPTABLE_ITER: usize = 15;
+
+/// Counts the feasible iterates in a row.
+#[derive(Default)]
+pub(super) struct AcceptableWatch {
+    /// Successive iterates feasible within the acceptable tolerance, the last one included.
+    run: usize,
+}
+
+impl AcceptableWatch {
+    /// Records iterate `iter` (its primal residual `primal`); `best` is the iteration and the
+    /// largest KKT residual of the best iterate so far. True when the solve should end.
+    pub(super) fn stalled(
+        &mut self,
+        iter: usize,
+        primal: f64,
+        (best_iter, best_kkt): (usize, f64),
+        acceptable_tol: f64,
+    ) -> bool {
+        self.run = if primal <= acceptable_tol {
+            self.run + 1
+        } else {
+            0
+        };
+        best_kkt <= acceptable_tol
+            && self.run > ACCEPTABLE_ITER
+            && iter >= best_iter + ACCEPTABLE_ITER
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Feeds iterates 0, 1, … with these primal residuals, the best one fixed; the iteration
+    /// at which the watch fires.
+    fn fires_at(primal: &[f64], best: (usize, f64)) -> Option<usize> {
+        let mut w = AcceptableWatch::default();
+        (0..primal.len()).find(|&k| w.stalled(k, primal[k], best, 1e-6))
+    }
+
+    #[test]
+    fn feasible_iterates_without_a_better_one_end_the_solve_after_fifteen() {
+        let primal = vec![1e-9; 40];
+        assert_eq!(fires_at(&primal, (3, 1e-7)), Some(3 + ACCEPTABLE_ITER));
+    }
+
+    #[test]
+    fn infeasible_iterates_after_an_acceptable_best_one_do_not() {
+        // Lifting at HS N = 200: the best iterate is acceptable, the later ones are not
+        // feasible to 1e-6 though they still lower the objective.
+        let mut primal = vec![1e-9; 5];
+        primal.extend((0..40).map(|k| if k % 4 == 0 { 1e-7 } else { 1e-5 }));
+        assert_eq!(fires_at(&primal, (4, 1e-7)), None);
+        // Once they are feasible again, fifteen more of them are needed.
+        primal.extend(vec![1e-9; 20]);
+        assert_eq!(fires_at(&primal, (4, 1e-7)), Some(45 + ACCEPTABLE_ITER));
+    }
+
+    #[test]
+    fn a_best_iterate_outside_the_acceptable_tolerance_never_ends_the_solve() {
+        let primal = vec![1e-9; 40];
+        assert_eq!(fires_at(&primal, (0, 1e-3)), None);
+    }
+}
