@@ -199,11 +199,15 @@ impl LocalPattern {
             .zip(&other.hess_pairs)
             .for_each(|(a, b)| *a |= *b);
         let n = (self.hess_pairs.len() as f64).sqrt() as usize;
-        let pairs = &self.hess_pairs;
-        self.hess_active = (0..n)
-            .filter(|&i| (0..n).any(|j| pairs[i * n + j] || pairs[j * n + i]))
-            .collect();
+        self.hess_active = hess_active(&self.hess_pairs, n);
     }
+}
+
+/// The variables with some second derivative in a row-major `n × n` pattern.
+fn hess_active(pairs: &[bool], n: usize) -> Vec<usize> {
+    (0..n)
+        .filter(|&i| (0..n).any(|j| pairs[i * n + j] || pairs[j * n + i]))
+        .collect()
 }
 
 /// Probes the structure of `f` by exact derivatives at several points.
@@ -214,7 +218,6 @@ impl LocalPattern {
 pub fn probe_pattern<F: LocalFunction>(f: &F, points: &[Vec<f64>]) -> LocalPattern {
     let (ni, no) = (f.n_in(), f.n_out());
     let mut jac = vec![false; no * ni];
-    let mut hess = vec![false; ni];
     let mut pairs = vec![false; ni * ni];
     let all: Vec<usize> = (0..ni).collect();
     let mut out = vec![0.0; no];
@@ -233,8 +236,6 @@ pub fn probe_pattern<F: LocalFunction>(f: &F, points: &[Vec<f64>]) -> LocalPatte
         for r in 0..ni {
             for c in 0..ni {
                 if h[r * ni + c] != 0.0 && h[r * ni + c].is_finite() {
-                    hess[r] = true;
-                    hess[c] = true;
                     pairs[r * ni + c] = true;
                 }
             }
@@ -242,7 +243,7 @@ pub fn probe_pattern<F: LocalFunction>(f: &F, points: &[Vec<f64>]) -> LocalPatte
     }
     LocalPattern {
         jac,
-        hess_active: (0..ni).filter(|&i| hess[i]).collect(),
+        hess_active: hess_active(&pairs, ni),
         hess_pairs: pairs,
     }
 }

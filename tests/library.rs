@@ -31,10 +31,9 @@ fn summary(s: &Solution, at: &[f64], controls: bool) -> String {
 
 /// [`summary`] with states to `digits` significant digits, controls to `digits − 2` and the final
 /// time to `tf_digits` (the sampling instants, fractions of it, to one digit less and at most
-/// 6). A state
-/// below the resolution of its largest value on the trajectory at those digits prints 0: it
-/// is zero at that precision (Goddard's v(tf), zero at the apex, is 6e-6 at N = 400, and its
-/// rounding noise at 6e-6 would fail the snapshot on no real change).
+/// 6). A state below the resolution of its largest value on the trajectory at those digits
+/// prints 0: it is zero at that precision (Goddard's v(tf), zero at the apex, is 6e-6 at
+/// N = 400, and its rounding noise would fail the snapshot on no real change).
 fn summary_digits(
     s: &Solution,
     at: &[f64],
@@ -51,17 +50,18 @@ fn summary_digits(
         round(s.final_time, tf_digits)
     );
     let t0 = s.time[0];
+    let resolution: Vec<f64> = (0..s.state_names.len())
+        .map(|k| {
+            let largest = s.states.iter().fold(0.0_f64, |a, x| a.max(x[k].abs()));
+            largest * 10f64.powi(1 - digits as i32)
+        })
+        .collect();
     for &f in at {
         let t = t0 + f * (s.final_time - t0);
         let (x, u) = s.sample(t);
         let mut line = format!("t = {}:", round(t, (tf_digits - 1).min(6)));
-        for (k, (n, v)) in s.state_names.iter().zip(&x).enumerate() {
-            let largest = s.states.iter().fold(0.0_f64, |a, x| a.max(x[k].abs()));
-            let v = if v.abs() < largest * 10f64.powi(1 - digits as i32) {
-                0.0
-            } else {
-                *v
-            };
+        for ((n, &v), &res) in s.state_names.iter().zip(&x).zip(&resolution) {
+            let v = if v.abs() < res { 0.0 } else { v };
             line.push_str(&format!(" {n} = {}", round(v, digits)));
         }
         if controls {

@@ -1,9 +1,9 @@
 //! Ending a solve that no longer makes progress at an acceptable point (IPOPT's
 //! `acceptable_iter`, adapted to a solver that returns its best iterate).
 //!
-//! The solve ends `Acceptable` when its best iterate meets `acceptable_tol` and the last
-//! [`ACCEPTABLE_ITER`] iterates, each feasible within `acceptable_tol`, were none of them
-//! better. The glider at trapezoidal N = 400 took steps of 1e-13 for 300 iterations, each
+//! The solve ends `Acceptable` when its best iterate meets `acceptable_tol`, lies at least
+//! [`ACCEPTABLE_ITER`] iterations back, and the current iterate and the `ACCEPTABLE_ITER`
+//! before it are all feasible within `acceptable_tol`. The glider at trapezoidal N = 400 took steps of 1e-13 for 300 iterations, each
 //! accepted, none better; Goddard at Hermite–Simpson N = 400 stays feasible with a dual
 //! residual stuck near 1e-4 (its singular arc). The feasibility of every one of those iterates
 //! matters: lifting at Hermite–Simpson N = 200 has an acceptable best iterate and then
@@ -13,43 +13,31 @@
 /// Iterates without a better one after which a stalled solve ends (IPOPT's default too).
 pub(super) const ACCEPTABLE_ITER: usize = 15;
 
-/// Counts the feasible iterates in a row.
-#[derive(Default)]
-pub(super) struct AcceptableWatch {
-    /// Successive iterates feasible within the acceptable tolerance, the last one included.
-    run: usize,
-}
-
-impl AcceptableWatch {
-    /// Records iterate `iter` (its primal residual `primal`); `best` is the iteration and the
-    /// largest KKT residual of the best iterate so far. True when the solve should end.
-    pub(super) fn stalled(
-        &mut self,
-        iter: usize,
-        primal: f64,
-        (best_iter, best_kkt): (usize, f64),
-        acceptable_tol: f64,
-    ) -> bool {
-        self.run = if primal <= acceptable_tol {
-            self.run + 1
-        } else {
-            0
-        };
-        best_kkt <= acceptable_tol
-            && self.run > ACCEPTABLE_ITER
-            && iter >= best_iter + ACCEPTABLE_ITER
-    }
+/// Whether the solve has stalled: `primal` holds the primal residual of every iterate so far,
+/// the current one last; `best` is the iteration and the largest KKT residual of the best
+/// iterate.
+pub(super) fn stalled(
+    primal: impl DoubleEndedIterator<Item = f64> + ExactSizeIterator,
+    (best_iter, best_kkt): (usize, f64),
+    acceptable_tol: f64,
+) -> bool {
+    let iter = primal.len() - 1;
+    best_kkt <= acceptable_tol
+        && iter >= best_iter + ACCEPTABLE_ITER
+        && primal
+            .rev()
+            .take(ACCEPTABLE_ITER + 1)
+            .all(|p| p <= acceptable_tol)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Feeds iterates 0, 1, … with these primal residuals, the best one fixed; the iteration
-    /// at which the watch fires.
+    /// The first iteration at which iterates 0, 1, … with these primal residuals count as
+    /// stalled, the best one fixed.
     fn fires_at(primal: &[f64], best: (usize, f64)) -> Option<usize> {
-        let mut w = AcceptableWatch::default();
-        (0..primal.len()).find(|&k| w.stalled(k, primal[k], best, 1e-6))
+        (0..primal.len()).find(|&k| stalled(primal[..=k].iter().copied(), best, 1e-6))
     }
 
     #[test]

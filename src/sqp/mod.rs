@@ -21,7 +21,7 @@ pub use settings::SqpSettings;
 
 use crate::nlp::{Derivatives, EvalError, Nlp};
 use crate::qp::{ElasticQp, QpData, QpSolution};
-use acceptable::{ACCEPTABLE_ITER, AcceptableWatch};
+use acceptable::ACCEPTABLE_ITER;
 use clarabel::solver::SolverStatus;
 use filter::{Filter, Verdict};
 use serde::{Deserialize, Serialize};
@@ -527,7 +527,6 @@ impl<'a> Sqp<'a> {
         let mut best: Option<Best> = None;
         let mut thetas: Vec<f64> = Vec::new();
         let mut iter = 0;
-        let mut acceptable = AcceptableWatch::default();
         let mut shortcuts = Shortcuts::new(self.n);
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
@@ -569,9 +568,8 @@ impl<'a> Sqp<'a> {
             }
             // No progress among feasible points (`acceptable`).
             if let Some(b) = &best
-                && acceptable.stalled(
-                    iter,
-                    kkt.primal,
+                && acceptable::stalled(
+                    history.iter().map(|l| l.primal),
                     (b.iter, b.kkt.max()),
                     self.set.acceptable_tol,
                 )
