@@ -36,8 +36,13 @@ const REG: f64 = 1e-12;
 /// Most constraints a face may differ from the factorised one by and still be solved with its
 /// factors (a bordered solve costs one base solve per constraint).
 const MAX_BORDER: usize = 32;
-/// Symbolic factorisations kept for reuse.
-const SYMBOLIC_CACHE: usize = 8;
+/// Inequalities and bounds within this (scaled) distance of their bounds join the superset
+/// of the face when it is rebuilt: neighbouring iterates' faces then fit in it.
+const NEAR: f64 = 1e-2;
+/// A superset with more constraints than this factor times the face's plus this slack is
+/// rebuilt: its zero rows cost factorisation time (by LU: supernodal, simplicial).
+const SUPERSET_SUPERNODAL: (f64, f64) = (1.3, 50.0);
+const SUPERSET_SIMPLICIAL: (f64, f64) = (1.05, 10.0);
 /// A column of a KKT matrix of dimension `dim` counts as dense with more entries than this.
 fn dense_len(dim: usize) -> usize {
     10 * (dim as f64).sqrt() as usize
@@ -386,8 +391,11 @@ impl ElasticQp {
 /// blocked face step and the second-order correction move between such faces; a pass that
 /// changes many constraints, or new values, factorises a new base.
 ///
-/// The symbolic factorisations of the last few bases are kept: those of neighbouring
-/// iterates often share their active set (on lifting 60 % of them do).
+/// The base's matrix holds the rows of a superset of its face, those off the face reduced to
+/// `y = 0`, so that one pattern and symbolic factorisation serve every face that fits in it:
+/// neighbouring iterates' faces mostly differ by a few constraints near their bounds, which
+/// the superset includes (lifting HS N = 50: 47 symbolic factorisations for 149 bases,
+/// against 94 when each face had its own pattern and the last eight were kept).
 pub(super) struct FaceKkt {
     n: usize,
     m: usize,
@@ -397,30 +405,39 @@ pub(super) struct FaceKkt {
     j_cols: Vec<Vec<(usize, usize)>>,
     /// Per constraint row of J: (column, index of the value).
     j_rows: Vec<Vec<(usize, usize)>>,
-    /// The last few bases, the factorised one first.
-    faces: Vec<Face>,
+    /// The superset's system, once a base was factorised.
+    system: Option<System>,
+    /// The active indices of the base, in its order.
+    key: Vec<usize>,
     numeric: NumericLu<usize, f64>,
-    /// The H, J and δ the numeric factorisation of `faces[0]` holds, if it holds one.
+    /// The H, J and δ the numeric factorisation of the base holds, if it holds one.
     factored: Option<(Vec<f64>, Vec<f64>, f64)>,
     /// Position in the base of each active index (rows, then `m + j` for bounds).
     base_pos: Vec<usize>,
     border: Border,
 }
 
-/// One base's KKT matrix `[H + δI, J_Aᵀ; J_A, −REG·I]`: its pattern (duplicates summed), the
-/// position of each of its values' sources, and its symbolic factorisation.
-struct Face {
-    /// The active indices (rows and bounds).
-    key: Vec<usize>,
+/// The KKT matrix `[H + δI, J_Sᵀ; J_S, D]` of a superset S of constraints and bounds: its
+/// pattern (duplicates summed), the position of each of its values' sources, and its symbolic
+/// factorisation. A member on the face has its Jacobian row (or unit row) and −REG on the
+/// diagonal of D; one off it a zero row and column and 1 there, so its multiplier is zero.
+struct System {
+    /// Position in the system of each index (rows, then `m + j` for bounds), or `usize::MAX`.
+    slot: Vec<usize>,
+    /// Factorised by the simplicial LU (a dense column).
+    simplicial: bool,
     pattern: SymbolicSparseColMat<usize>,
     symbolic: SymbolicLu<usize>,
-    /// (index in `QpData::h`, position), (index in `QpData::j`, position).
+    /// (index in `QpData::h`, position).
     h_map: Vec<(usize, usize)>,
-    j_map: Vec<(usize, usize)>,
-    /// Positions of δ, of the bounds' unit entries and of −REG.
+    /// (index in `QpData::j`, position, its row).
+    j_map: Vec<(usize, usize, usize)>,
+    /// Positions of δ.
     delta_at: Vec<usize>,
-    one_at: Vec<usize>,
-    reg_at: Vec<usize>,
+    /// (position, member) of the bounds' unit entries.
+    one_at: Vec<(usize, usize)>,
+    /// (position, member) of the members' diagonal entries.
+    diag_at: Vec<(usize, usize)>,
     values: Vec<f64>,
 }
 
@@ -430,10 +447,13 @@ type Entry = (usize, usize);
 #[derive(Clone, Copy)]
 enum Source {
     H(usize),
-    J(usize),
+    /// A Jacobian value and its row.
+    J(usize, usize),
     Delta,
-    One,
-    Reg,
+    /// A bound's unit entry, by member.
+    One(usize),
+    /// A member's diagonal entry.
+    Diag(usize),
 }
 
 /// Where a face's active constraint sits: in the base, or in the border.
@@ -486,7 +506,8 @@ impl FaceKkt {
             h_cols,
             j_cols,
             j_rows,
-            faces: Vec::new(),
+            system: None,
+            key: Vec::new(),
             numeric: NumericLu::new(),
             factored: None,
             base_pos: vec![usize::MAX; m + n],
@@ -554,7 +575,7 @@ impl FaceKkt {
     /// constraints and the Schur complement is regular.
     fn bordered(&mut self, q: &QpData, active: &[Active]) -> bool {
         let (n, m) = (self.n, self.m);
-        let base = &self.faces[0].key;
+        let base = &self.key;
         let mut in_face = vec![false; base.len()];
         let mut slots = Vec::with_capacity(active.len());
         let mut rows: Vec<Vec<(usize, f64)>> = Vec::new();
@@ -650,7 +671,7 @@ impl FaceKkt {
     /// Solves the current face's system (regularised), in place.
     fn solve(&self, x: &mut [f64]) {
         let n = self.n;
-        let base_len = self.faces[0].key.len();
+        let base_len = self.key.len();
         let b = &self.border;
         let k = b.rows.len();
         let mut u = Mat::<f64>::zeros(n + base_len, 1);
@@ -684,52 +705,103 @@ impl FaceKkt {
         }
     }
 
-    /// Solves with the base's factors, in place (every column of `rhs`).
-    fn base_solve(&self, rhs: MatMut<'_, f64>) {
-        let face = &self.faces[0];
-        // SAFETY: `numeric` holds a factorisation made with `faces[0].symbolic`: it is only
-        // used while `factored` is set, which a new base clears until its factorisation
-        // succeeds.
-        let lu = unsafe { LuRef::new_unchecked(&face.symbolic, &self.numeric) };
+    /// Solves with the base's factors, in place (every column of `rhs`, in the base's order:
+    /// the variables, then its active indices).
+    fn base_solve(&self, mut rhs: MatMut<'_, f64>) {
+        let Some(sys) = &self.system else { return };
+        let n = self.n;
+        let mut full = Mat::<f64>::zeros(sys.pattern.nrows(), rhs.ncols());
+        for c in 0..rhs.ncols() {
+            for j in 0..n {
+                full[(j, c)] = rhs[(j, c)];
+            }
+            for (p, &i) in self.key.iter().enumerate() {
+                full[(sys.slot[i], c)] = rhs[(n + p, c)];
+            }
+        }
+        // SAFETY: `numeric` holds a factorisation made with `sys.symbolic`: it is only used
+        // while `factored` is set, which a new base clears until its factorisation succeeds.
+        let lu = unsafe { LuRef::new_unchecked(&sys.symbolic, &self.numeric) };
         let mut mem = MemBuffer::new(
-            face.symbolic
-                .solve_in_place_scratch::<f64>(rhs.ncols(), Par::Seq),
+            sys.symbolic
+                .solve_in_place_scratch::<f64>(full.ncols(), Par::Seq),
         );
-        lu.solve_in_place_with_conj(Conj::No, rhs, Par::Seq, MemStack::new(&mut mem));
+        lu.solve_in_place_with_conj(Conj::No, full.as_mut(), Par::Seq, MemStack::new(&mut mem));
+        for c in 0..rhs.ncols() {
+            for j in 0..n {
+                rhs[(j, c)] = full[(j, c)];
+            }
+            for (p, &i) in self.key.iter().enumerate() {
+                rhs[(n + p, c)] = full[(sys.slot[i], c)];
+            }
+        }
     }
 
-    /// Factorises `active`'s face as the new base.
+    /// Factorises `active`'s face as the new base, in the system of a superset of it (built
+    /// anew when the face does not fit in the last one, or fills too little of it).
     fn factorize_base(&mut self, q: &QpData, active: &[Active]) -> Option<()> {
-        if let Some(old) = self.faces.first() {
-            old.key.iter().for_each(|&i| self.base_pos[i] = usize::MAX);
-        }
+        let (n, m) = (self.n, self.m);
+        self.key.iter().for_each(|&i| self.base_pos[i] = usize::MAX);
+        self.key.clear();
         self.factored = None;
-        let hit = self.faces.iter().position(|f| {
-            f.key.len() == active.len() && f.key.iter().zip(active).all(|(k, a)| *k == a.index)
-        });
-        let face = match hit {
-            Some(i) => self.faces.remove(i),
-            None => self.face(active)?,
+        // The simplicial LU's fill grows fast with the superset's zero rows (Goddard
+        // trap N = 400: a superset 15 % larger than the face doubled the factorisation
+        // time), the supernodal one's slowly.
+        let simplicial = self.system.as_ref().is_some_and(|sys| sys.simplicial);
+        let (factor, slack) = if simplicial {
+            SUPERSET_SIMPLICIAL
+        } else {
+            SUPERSET_SUPERNODAL
         };
-        self.faces.truncate(SYMBOLIC_CACHE - 1);
-        self.faces.insert(0, face);
-        let face = &mut self.faces[0];
-        let v = &mut face.values;
+        let limit = factor * active.len() as f64 + slack;
+        let fits = self.system.as_ref().is_some_and(|sys| {
+            active.iter().all(|a| sys.slot[a.index] != usize::MAX)
+                && (sys.pattern.nrows() - n) as f64 <= limit
+        });
+        if !fits {
+            let mut member = vec![false; m + n];
+            active.iter().for_each(|a| member[a.index] = true);
+            let mut near = member.clone();
+            let (rows, bounds) = near.split_at_mut(m);
+            for (i, r) in rows.iter_mut().enumerate() {
+                *r |= (q.cl[i] - q.c[i]).abs().min((q.c[i] - q.cu[i]).abs()) <= NEAR;
+            }
+            for (j, b) in bounds.iter_mut().enumerate() {
+                *b |= -q.lb[j] <= NEAR || q.ub[j] <= NEAR;
+            }
+            // (Far from a solution many constraints are near their bounds: then the face alone.)
+            if near.iter().filter(|&&b| b).count() as f64 <= limit {
+                member = near;
+            }
+            self.system = Some(self.system_of(&member)?);
+        }
+        let sys = self.system.as_mut()?;
+        let mut on = vec![false; m + n];
+        active.iter().for_each(|a| on[a.index] = true);
+        let v = &mut sys.values;
         v.iter_mut().for_each(|v| *v = 0.0);
-        face.h_map.iter().for_each(|&(k, at)| v[at] += q.h[k]);
-        face.j_map.iter().for_each(|&(k, at)| v[at] += q.j[k]);
-        face.delta_at.iter().for_each(|&at| v[at] += q.delta);
-        face.one_at.iter().for_each(|&at| v[at] += 1.0);
-        face.reg_at.iter().for_each(|&at| v[at] -= REG);
+        sys.h_map.iter().for_each(|&(k, at)| v[at] += q.h[k]);
+        sys.j_map
+            .iter()
+            .filter(|e| on[e.2])
+            .for_each(|&(k, at, _)| v[at] += q.j[k]);
+        sys.delta_at.iter().for_each(|&at| v[at] += q.delta);
+        sys.one_at
+            .iter()
+            .filter(|e| on[e.1])
+            .for_each(|&(at, _)| v[at] += 1.0);
+        sys.diag_at
+            .iter()
+            .for_each(|&(at, i)| v[at] += if on[i] { -REG } else { 1.0 });
         // A fresh numeric part: faer's LU does not resize one that held a factorisation of
         // another size.
         self.numeric = NumericLu::new();
-        let a = SparseColMatRef::new(face.pattern.as_ref(), &face.values);
+        let a = SparseColMatRef::new(sys.pattern.as_ref(), &sys.values);
         let mut mem = MemBuffer::new(
-            face.symbolic
+            sys.symbolic
                 .factorize_numeric_lu_scratch::<f64>(Par::Seq, Default::default()),
         );
-        face.symbolic
+        sys.symbolic
             .factorize_numeric_lu(
                 &mut self.numeric,
                 a,
@@ -738,7 +810,8 @@ impl FaceKkt {
                 Default::default(),
             )
             .ok()?;
-        face.key
+        self.key = active.iter().map(|a| a.index).collect();
+        self.key
             .iter()
             .enumerate()
             .for_each(|(p, &i)| self.base_pos[i] = p);
@@ -746,19 +819,16 @@ impl FaceKkt {
         Some(())
     }
 
-    /// The face's pattern and the sources of its values, column by column.
-    fn face(&self, active: &[Active]) -> Option<Face> {
-        let (n, m) = (self.h_cols.len(), self.j_rows.len());
-        let dim = n + active.len();
-        let mut slot = vec![usize::MAX; m];
-        let mut bound_slot = vec![usize::MAX; n];
-        for (k, a) in active.iter().enumerate() {
-            if a.index < m {
-                slot[a.index] = n + k;
-            } else {
-                bound_slot[a.index - m] = n + k;
-            }
+    /// The system of the superset `member` (over rows, then `m + j` for bounds): its pattern
+    /// and the sources of its values, column by column.
+    fn system_of(&self, member: &[bool]) -> Option<System> {
+        let (n, m) = (self.n, self.m);
+        let mut slot = vec![usize::MAX; m + n];
+        let members: Vec<usize> = (0..m + n).filter(|&i| member[i]).collect();
+        for (p, &i) in members.iter().enumerate() {
+            slot[i] = n + p;
         }
+        let dim = n + members.len();
         let mut col_ptr = Vec::with_capacity(dim + 1);
         let mut row_idx: Vec<usize> = Vec::new();
         let mut sources: Vec<(usize, Source)> = Vec::new();
@@ -777,31 +847,27 @@ impl FaceKkt {
             col_ptr.push(row_idx.len());
             col.clear();
         };
-        for (j, &bs) in bound_slot.iter().enumerate() {
+        for j in 0..n {
             col.extend(self.h_cols[j].iter().map(|&(i, k)| (i, Source::H(k))));
             col.push((j, Source::Delta));
             col.extend(
                 self.j_cols[j]
                     .iter()
                     .filter(|e| slot[e.0] != usize::MAX)
-                    .map(|&(r, k)| (slot[r], Source::J(k))),
+                    .map(|&(r, k)| (slot[r], Source::J(k, r))),
             );
-            if bs != usize::MAX {
-                col.push((bs, Source::One));
+            if slot[m + j] != usize::MAX {
+                col.push((slot[m + j], Source::One(m + j)));
             }
             flush(&mut col);
         }
-        for (k, a) in active.iter().enumerate() {
-            if a.index < m {
-                col.extend(
-                    self.j_rows[a.index]
-                        .iter()
-                        .map(|&(c, kk)| (c, Source::J(kk))),
-                );
+        for &i in &members {
+            if i < m {
+                col.extend(self.j_rows[i].iter().map(|&(c, k)| (c, Source::J(k, i))));
             } else {
-                col.push((a.index - m, Source::One));
+                col.push((i - m, Source::One(i)));
             }
-            col.push((n + k, Source::Reg));
+            col.push((slot[i], Source::Diag(i)));
             flush(&mut col);
         }
         let nnz = row_idx.len();
@@ -821,27 +887,28 @@ impl FaceKkt {
             ..Default::default()
         };
         let symbolic = factorize_symbolic_lu(pattern.as_ref(), params).ok()?;
-        let mut face = Face {
-            key: active.iter().map(|a| a.index).collect(),
+        let mut sys = System {
+            slot,
+            simplicial: dense,
             pattern,
             symbolic,
             h_map: Vec::new(),
             j_map: Vec::new(),
             delta_at: Vec::new(),
             one_at: Vec::new(),
-            reg_at: Vec::new(),
+            diag_at: Vec::new(),
             values: vec![0.0; nnz],
         };
         for (at, src) in sources {
             match src {
-                Source::H(k) => face.h_map.push((k, at)),
-                Source::J(k) => face.j_map.push((k, at)),
-                Source::Delta => face.delta_at.push(at),
-                Source::One => face.one_at.push(at),
-                Source::Reg => face.reg_at.push(at),
+                Source::H(k) => sys.h_map.push((k, at)),
+                Source::J(k, r) => sys.j_map.push((k, at, r)),
+                Source::Delta => sys.delta_at.push(at),
+                Source::One(i) => sys.one_at.push((at, i)),
+                Source::Diag(i) => sys.diag_at.push((at, i)),
             }
         }
-        Some(face)
+        Some(sys)
     }
 }
 
@@ -946,6 +1013,55 @@ mod tests {
             ..fake.clone()
         };
         assert!(qp.polish(&q, &elastic).is_none());
+    }
+
+    #[test]
+    fn faces_share_the_system_of_a_superset_and_solve_as_alone() {
+        // min ½|d − (2, 2)|²  s.t.  d0 + d1 ≤ 2.5,  d0 − d1 ≤ 0.005. The second row is within
+        // NEAR of its bound at d = 0, so the first face's system holds it as a zero row:
+        // on {row 0} d = (1.25, 1.25), λ = (0.75, 0); the face {row 0, row 1} then fits
+        // in the same system and gives d = (1.2525, 1.2475), λ = (0.75, −0.0025).
+        let mut qp = ElasticQp::new(
+            2,
+            2,
+            &[(0, 0), (1, 1)],
+            &[(0, 0), (0, 1), (1, 0), (1, 1)],
+            &[f64::NEG_INFINITY; 2],
+            &[2.5, 0.005],
+        );
+        let q = data(
+            &[1.0, 1.0],
+            &[-2.0, -2.0],
+            &[1.0, 1.0, 1.0, -1.0],
+            &[0.0, 0.0],
+            &[f64::NEG_INFINITY; 2],
+            &[2.5, 0.005],
+            &[-10.0, -10.0],
+            &[10.0, 10.0],
+        );
+        let row = |index: usize, target: f64| Active {
+            index,
+            target,
+            side: Side::Upper,
+        };
+        let close = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-12);
+        let (d, lambda, _) = qp.solve_face(&q, &[row(0, 2.5)]).unwrap();
+        assert!(
+            close(&d, &[1.25, 1.25]) && close(&lambda, &[0.75, 0.0]),
+            "{d:?} {lambda:?}"
+        );
+        let size = |qp: &ElasticQp| {
+            let sys = qp.face_kkt.as_ref().unwrap().system.as_ref().unwrap();
+            sys.pattern.nrows()
+        };
+        assert_eq!(size(&qp), 4, "both rows are in the system");
+        // New values force a factorisation of the second face as a base, in the same system.
+        let h2 = [1.0 + 1e-15, 1.0];
+        let q2 = QpData { h: &h2, ..q };
+        let (d, lambda, _) = qp.solve_face(&q2, &[row(0, 2.5), row(1, 0.005)]).unwrap();
+        assert!(close(&d, &[1.2525, 1.2475]), "{d:?}");
+        assert!(close(&lambda, &[0.75, -0.0025]), "{lambda:?}");
+        assert_eq!(size(&qp), 4);
     }
 
     #[test]
