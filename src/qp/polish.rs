@@ -17,7 +17,7 @@
 //! free variables within their bounds, multipliers of the right signs. Otherwise the
 //! interior-point answer stands.
 
-use super::{ElasticQp, QpData, QpSolution};
+use super::{ElasticQp, Pattern, QpData, QpSolution};
 use clarabel::solver::SolverStatus;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::solvers::{PartialPivLu, Solve};
@@ -760,18 +760,18 @@ impl FaceKkt {
         });
         if !fits {
             let mut member = vec![false; m + n];
-            active.iter().for_each(|a| member[a.index] = true);
-            let mut near = member.clone();
-            let (rows, bounds) = near.split_at_mut(m);
+            let (rows, bounds) = member.split_at_mut(m);
             for (i, r) in rows.iter_mut().enumerate() {
-                *r |= (q.cl[i] - q.c[i]).abs().min((q.c[i] - q.cu[i]).abs()) <= NEAR;
+                *r = (q.cl[i] - q.c[i]).abs().min((q.c[i] - q.cu[i]).abs()) <= NEAR;
             }
             for (j, b) in bounds.iter_mut().enumerate() {
-                *b |= -q.lb[j] <= NEAR || q.ub[j] <= NEAR;
+                *b = -q.lb[j] <= NEAR || q.ub[j] <= NEAR;
             }
+            active.iter().for_each(|a| member[a.index] = true);
             // (Far from a solution many constraints are near their bounds: then the face alone.)
-            if near.iter().filter(|&&b| b).count() as f64 <= limit {
-                member = near;
+            if member.iter().filter(|&&b| b).count() as f64 > limit {
+                member.iter_mut().for_each(|b| *b = false);
+                active.iter().for_each(|a| member[a.index] = true);
             }
             self.system = Some(self.system_of(&member)?);
         }
@@ -829,49 +829,38 @@ impl FaceKkt {
             slot[i] = n + p;
         }
         let dim = n + members.len();
-        let mut col_ptr = Vec::with_capacity(dim + 1);
-        let mut row_idx: Vec<usize> = Vec::new();
-        let mut sources: Vec<(usize, Source)> = Vec::new();
-        col_ptr.push(0);
-        let mut col: Vec<(usize, Source)> = Vec::new();
-        let mut flush = |col: &mut Vec<(usize, Source)>| {
-            col.sort_unstable_by_key(|e| e.0);
-            for &(r, src) in col.iter() {
-                if row_idx.len() > *col_ptr.last().unwrap() && row_idx.last() == Some(&r) {
-                    sources.push((row_idx.len() - 1, src));
-                } else {
-                    sources.push((row_idx.len(), src));
-                    row_idx.push(r);
-                }
-            }
-            col_ptr.push(row_idx.len());
-            col.clear();
+        let mut entries: Vec<Entry> = Vec::new();
+        let mut sources: Vec<Source> = Vec::new();
+        let mut add = |e: Entry, src: Source| {
+            entries.push(e);
+            sources.push(src);
         };
         for j in 0..n {
-            col.extend(self.h_cols[j].iter().map(|&(i, k)| (i, Source::H(k))));
-            col.push((j, Source::Delta));
-            col.extend(
-                self.j_cols[j]
-                    .iter()
-                    .filter(|e| slot[e.0] != usize::MAX)
-                    .map(|&(r, k)| (slot[r], Source::J(k, r))),
-            );
-            if slot[m + j] != usize::MAX {
-                col.push((slot[m + j], Source::One(m + j)));
+            self.h_cols[j]
+                .iter()
+                .for_each(|&(i, k)| add((i, j), Source::H(k)));
+            add((j, j), Source::Delta);
+            for &(r, k) in self.j_cols[j].iter().filter(|e| slot[e.0] != usize::MAX) {
+                add((slot[r], j), Source::J(k, r));
             }
-            flush(&mut col);
+            if slot[m + j] != usize::MAX {
+                add((slot[m + j], j), Source::One(m + j));
+            }
         }
         for &i in &members {
             if i < m {
-                col.extend(self.j_rows[i].iter().map(|&(c, k)| (c, Source::J(k, i))));
+                self.j_rows[i]
+                    .iter()
+                    .for_each(|&(c, k)| add((c, slot[i]), Source::J(k, i)));
             } else {
-                col.push((i - m, Source::One(i)));
+                add((i - m, slot[i]), Source::One(i));
             }
-            col.push((slot[i], Source::Diag(i)));
-            flush(&mut col);
+            add((slot[i], slot[i]), Source::Diag(i));
         }
-        let nnz = row_idx.len();
-        let pattern = SymbolicSparseColMat::new_checked(dim, dim, col_ptr, None, row_idx);
+        let layout = Pattern::new(dim, dim, &entries);
+        let nnz = layout.nnz();
+        let pattern =
+            SymbolicSparseColMat::new_checked(dim, dim, layout.colptr, None, layout.rowval);
         // The supernodal LU bounds its fill by the pattern of AᵀA, which one dense row (a free
         // final time touches every defect) makes dense: there the simplicial LU, which finds
         // the fill as it goes, is 10× faster (Goddard HS N = 400). Without one, faer's
@@ -899,7 +888,7 @@ impl FaceKkt {
             diag_at: Vec::new(),
             values: vec![0.0; nnz],
         };
-        for (at, src) in sources {
+        for (&at, src) in layout.position.iter().zip(sources) {
             match src {
                 Source::H(k) => sys.h_map.push((k, at)),
                 Source::J(k, r) => sys.j_map.push((k, at, r)),

@@ -3,9 +3,10 @@
 //!
 //! The solve ends `Acceptable` when its best iterate meets `acceptable_tol`, lies at least
 //! [`ACCEPTABLE_ITER`] iterations back, and the current iterate and the `ACCEPTABLE_ITER`
-//! before it are all feasible within `acceptable_tol`. The glider at trapezoidal N = 400 took steps of 1e-13 for 300 iterations, each
-//! accepted, none better; Goddard at Hermite–Simpson N = 400 stays feasible with a dual
-//! residual stuck near 1e-4 (its singular arc). The feasibility of every one of those iterates
+//! before it are all feasible within `acceptable_tol`. The glider at trapezoidal N = 400
+//! took steps of 1e-13 for 300 iterations, each accepted, none better; Goddard at
+//! Hermite–Simpson N = 400 stays feasible with a dual residual stuck near 1e-4 (its singular
+//! arc). The feasibility of every one of those iterates
 //! matters: lifting at Hermite–Simpson N = 200 has an acceptable best iterate and then
 //! converges through less feasible iterates that lower the objective; ending it there
 //! returned J 1.2e-6 above the optimum.
