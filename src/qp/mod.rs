@@ -15,6 +15,7 @@
 //! The sparsity pattern is built once; each iteration only refills values, and the Clarabel
 //! solver is kept alive across iterations (data updates keep its symbolic factorisation).
 
+mod active_set;
 mod consistent;
 mod polish;
 

@@ -29,7 +29,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par};
 
 /// Feasibility tolerance of a polished step (scaled units).
-const FEAS_TOL: f64 = 1e-9;
+pub(super) const FEAS_TOL: f64 = 1e-9;
 /// Regularisation of the constraint block, removed again by iterative refinement: it keeps the
 /// factorisation defined when active rows are nearly dependent.
 const REG: f64 = 1e-12;
@@ -57,7 +57,7 @@ const MAX_BLOCKS: usize = 20;
 const MAX_PASSES: usize = 8;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Side {
+pub(super) enum Side {
     Lower,
     Upper,
     Equal,
@@ -65,11 +65,11 @@ enum Side {
 
 /// One active constraint of the polishing system: a Jacobian row or a bound.
 #[derive(Clone, Copy, Debug, PartialEq)]
-struct Active {
+pub(super) struct Active {
     /// Constraint row, or `m + j` for the bound of variable `j`.
-    index: usize,
-    target: f64,
-    side: Side,
+    pub(super) index: usize,
+    pub(super) target: f64,
+    pub(super) side: Side,
 }
 
 /// The side of `lo ≤ v ≤ hi` a primal-dual active-set method predicts active from the value
@@ -235,7 +235,7 @@ impl ElasticQp {
         })
     }
 
-    fn linearised(&self, q: &QpData, d: &[f64]) -> Vec<f64> {
+    pub(super) fn linearised(&self, q: &QpData, d: &[f64]) -> Vec<f64> {
         let mut v = q.c.to_vec();
         for (k, &(r, c)) in self.jac.iter().enumerate() {
             v[r] += q.j[k] * d[c];
@@ -263,7 +263,7 @@ impl ElasticQp {
     }
 
     /// Multipliers of the right signs, inactive rows and free variables within bounds.
-    fn is_kkt_point(
+    pub(super) fn is_kkt_point(
         &self,
         q: &QpData,
         active: &[Active],
@@ -297,10 +297,22 @@ impl ElasticQp {
     /// Solves the KKT system of `q` with the `active` constraints as equalities; returns the
     /// step and the multipliers (zero for inactive constraints).
     #[allow(clippy::type_complexity)]
-    fn solve_face(
+    pub(super) fn solve_face(
         &mut self,
         q: &QpData,
         active: &[Active],
+    ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        self.face_solution(q, active, true)
+    }
+
+    /// [`Self::solve_face`], with the proximal-point passes that remove δ where the face's
+    /// curvature allows (`proximal`), or the solution of the system with δ as it is.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn face_solution(
+        &mut self,
+        q: &QpData,
+        active: &[Active],
+        proximal: bool,
     ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         let (n, m) = (self.n, self.m);
         let dim = n + active.len();
@@ -349,7 +361,7 @@ impl ElasticQp {
         // perturbs the step (by about δ/curvature), and proximal-point passes remove it: an
         // exact step on a linear-quadratic problem then lands on its solution. Where δ
         // matters (flat directions) the first pass is large and is not taken.
-        if q.delta > 0.0 {
+        if proximal && q.delta > 0.0 {
             let norm = |x: &[f64]| x[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let mut limit = PROX_PERTURBATION * norm(&x);
             for _ in 0..PROX_PASSES {

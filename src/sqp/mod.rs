@@ -238,7 +238,7 @@ impl<'a> Sqp<'a> {
     ) -> Option<QpSolution> {
         let w = self
             .qp
-            .polish(&face.data(rho, prox), start)
+            .dual_active_set(&face.data(rho, prox), start)
             .filter(|w| shortcut::within(w, rho, self.set.rho_max))?;
         let (rows, held) = active_face(&w, face.cl, face.cu);
         let (h_shifted, shift) =

@@ -2,16 +2,18 @@
 //! subproblems say about the next one.
 //!
 //! - **Warm start.** Neighbouring iterates mostly share their active set. When the last
-//!   subproblem was consistent, the polishing passes start from its multipliers (those of the
-//!   step box included) and d = 0. They often settle on this subproblem's KKT point, which
-//!   then costs a few sparse factorisations instead of an interior-point solve (lifting
-//!   N = 50: 28 of 55, with the exact-Hessian form below). The subproblem is strictly
-//!   convex, so the point is the one Clarabel and polishing would have found. After k
+//!   subproblem was consistent, a dual active-set method (`qp/active_set.rs`) starts on its
+//!   face (the step box's bounds included) and adds or drops the constraints this
+//!   subproblem needs, each change a bordered solve with the factors of one face. The
+//!   subproblem is strictly convex, so its point is the one Clarabel and polishing would
+//!   have found (lifting HS N = 50: the same 55 iterations, and 53 of them need no
+//!   interior-point solve, against 28 when polishing passes from d = 0 were the warm start:
+//!   they mispredicted dozens of constraints at the first pass and then diverged). After k
 //!   failures in a row the next attempt waits k iterations (up to 4): where the active set
-//!   keeps changing (the glider) failed passes cost more than they save. The SQP tries the
-//!   same warm start on the subproblem with the exact Hessian where that is not provably
-//!   convex (with its own count of failures), and keeps the point if the Hessian is
-//!   positive definite on its face.
+//!   keeps changing (the glider) failed attempts cost more than they save. The SQP tries
+//!   the same warm start on the subproblem with the exact Hessian where that is not
+//!   provably convex (with its own count of failures), and keeps the point if the Hessian
+//!   is positive definite on its face.
 //! - **Without slacks.** Next, when the last subproblem was consistent (or the penalty is at
 //!   its largest), the subproblem in its plain form: then it is the SQP step at a fraction of
 //!   the elastic form's cost. When Clarabel proves it inconsistent, the next attempt waits for
@@ -106,7 +108,7 @@ impl Shortcuts {
         }
         if warm_ok && self.consistent && self.warm.wait == 0 {
             let w = qp
-                .polish(face, &self.start(lambda))
+                .dual_active_set(face, &self.start(lambda))
                 .filter(|w| within(w, rho, rho_max));
             self.warm.outcome(w.is_some());
             if let Some(w) = w {

@@ -1,0 +1,399 @@
+//! A warm-started dual active-set method (Goldfarb and Idnani 1983) on the polishing passes'
+//! face systems.
+//!
+//! Neighbouring SQP iterates mostly share their active set: lifting's subproblems hold a few
+//! inequalities and a few dozen bounds active beside the equalities, and successive ones
+//! differ by a handful. From the last subproblem's face, the method drops the constraints
+//! whose multipliers have the wrong sign, then adds the most violated constraint, and with
+//! it every violated bound (the step box's bounds are reached or left by the dozen). Each
+//! addition moves along the segment from the current point to the minimiser of the face
+//! with the constraints added, and stops where an active inequality's multiplier reaches
+//! zero, to drop it; an added constraint whose multiplier has the wrong sign there leaves
+//! again at once. Faces that differ from the last by a few constraints are solved with the
+//! factors of a base and a bordered Schur complement (`FaceKkt`), so the few changes cost a
+//! few sparse triangular solves each instead of an interior-point solve. The steps solve the
+//! faces with δ as it is; the last face is solved again with the proximal-point passes, as
+//! polishing solves it.
+//!
+//! The subproblem is strictly convex on the faces the method visits when its Hessian is
+//! positive definite on the equalities' null space; then the answer is the one Clarabel
+//! and polishing would have found (lifting HS N = 50 takes the same path either way). The
+//! method checks what it can (an added constraint's multiplier must take the sign that
+//! removes its violation) and gives up when that fails, when a face is singular or when the
+//! steps run out. Its answer is kept only if it is a KKT point of the whole subproblem.
+
+use super::polish::{Active, FEAS_TOL, Side};
+use super::{ElasticQp, QpData, QpSolution};
+use clarabel::solver::SolverStatus;
+
+/// Most face solves of one warm start (each one a bordered solve, mostly).
+const MAX_STEPS: usize = 60;
+
+/// The multiplier of `a`, oriented so that it is nonnegative when dual feasible.
+fn oriented(a: &Active, m: usize, lambda: &[f64], z: &[f64]) -> f64 {
+    let y = if a.index < m {
+        lambda[a.index]
+    } else {
+        z[a.index - m]
+    };
+    match a.side {
+        Side::Upper => y,
+        Side::Lower => -y,
+        Side::Equal => f64::INFINITY,
+    }
+}
+
+/// The side of `lo ≤ v ≤ hi` that holds with multiplier `y` (positive on the upper side),
+/// equalities always.
+fn held(y: f64, lo: f64, hi: f64) -> Option<(Side, f64)> {
+    if lo == hi {
+        Some((Side::Equal, lo))
+    } else if y > 0.0 && hi.is_finite() {
+        Some((Side::Upper, hi))
+    } else if y < 0.0 && lo.is_finite() {
+        Some((Side::Lower, lo))
+    } else {
+        None
+    }
+}
+
+/// How far `v` lies outside `[lo, hi]`, and the side it crossed; `None` within tolerance.
+fn violated(v: f64, lo: f64, hi: f64) -> Option<(f64, Side, f64)> {
+    if v > hi + FEAS_TOL * hi.abs().max(1.0) {
+        Some((v - hi, Side::Upper, hi))
+    } else if v < lo - FEAS_TOL * lo.abs().max(1.0) {
+        Some((lo - v, Side::Lower, lo))
+    } else {
+        None
+    }
+}
+
+type Iterate = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+impl ElasticQp {
+    /// The solution of `q` (without slacks) by the dual active-set method, started on the
+    /// face that `start`'s multipliers hold active; `None` if it gives up.
+    pub fn dual_active_set(&mut self, q: &QpData, start: &QpSolution) -> Option<QpSolution> {
+        let (n, m) = (self.n, self.m);
+        let rows = (0..m).filter_map(|i| {
+            held(start.lambda[i], q.cl[i], q.cu[i]).map(|(side, target)| Active {
+                index: i,
+                target,
+                side,
+            })
+        });
+        let bounds = (0..n).filter_map(|j| {
+            held(start.z[j], q.lb[j], q.ub[j]).map(|(side, target)| Active {
+                index: m + j,
+                target,
+                side,
+            })
+        });
+        let mut active: Vec<Active> = rows.chain(bounds).collect();
+        let mut steps = 1;
+        let mut x = self.face_solution(q, &active, false)?;
+        // Dual feasibility first: drop every inequality held with the wrong sign.
+        loop {
+            let before = active.len();
+            let tol = sign_tol(&x);
+            active.retain(|a| oriented(a, m, &x.1, &x.2) >= -tol);
+            if active.len() == before {
+                break;
+            }
+            steps += 1;
+            if steps > MAX_STEPS {
+                return None;
+            }
+            x = self.face_solution(q, &active, false)?;
+        }
+        let mut on_face = vec![false; m + n];
+        active.iter().for_each(|a| on_face[a.index] = true);
+        loop {
+            let adding = self.violated_set(q, &x.0, &on_face);
+            if adding.is_empty() {
+                // The same face with the proximal-point passes, as polishing solves it.
+                let y = self.solve_face(q, &active)?;
+                return [y, x].into_iter().find_map(|(d, lambda, z)| {
+                    self.is_kkt_point(q, &active, &d, &lambda, &z)
+                        .then(|| QpSolution {
+                            d: (0..n).map(|j| d[j].clamp(q.lb[j], q.ub[j])).collect(),
+                            s: vec![0.0; m],
+                            lambda,
+                            z,
+                            iterations: 0,
+                            status: SolverStatus::Solved,
+                        })
+                });
+            }
+            let mut adding_on = vec![false; m + n];
+            for &p in &adding {
+                let at = active.partition_point(|a| a.index < p.index);
+                active.insert(at, p);
+                on_face[p.index] = true;
+                adding_on[p.index] = true;
+            }
+            // Towards the face's minimiser, dropping the inequalities whose multipliers
+            // reach zero on the way, until it is reached.
+            let mut left = adding.len();
+            loop {
+                steps += 1;
+                if steps > MAX_STEPS {
+                    return None;
+                }
+                let x1 = self.face_solution(q, &active, false)?;
+                let tol = sign_tol(&x1);
+                // An added constraint whose multiplier takes the wrong sign does not remove
+                // its violation on this face: it leaves again at once.
+                let before = active.len();
+                active.retain(|a| {
+                    let keep = !adding_on[a.index] || oriented(a, m, &x1.1, &x1.2) > tol;
+                    if !keep {
+                        on_face[a.index] = false;
+                        adding_on[a.index] = false;
+                    }
+                    keep
+                });
+                if active.len() < before {
+                    left -= before - active.len();
+                    if left == 0 {
+                        return None;
+                    }
+                    continue;
+                }
+                let mut block: Option<(f64, usize)> = None;
+                for (k, a) in active.iter().enumerate() {
+                    let (u0, u1) = (oriented(a, m, &x.1, &x.2), oriented(a, m, &x1.1, &x1.2));
+                    if !adding_on[a.index] && u1 < -tol {
+                        let t = (u0 / (u0 - u1)).max(0.0);
+                        if block.is_none_or(|(t0, _)| t < t0) {
+                            block = Some((t, k));
+                        }
+                    }
+                }
+                let Some((t, k)) = block else {
+                    x = x1;
+                    break;
+                };
+                lerp(&mut x, &x1, t);
+                let a = active.remove(k);
+                on_face[a.index] = false;
+                if a.index < m {
+                    x.1[a.index] = 0.0;
+                } else {
+                    x.2[a.index - m] = 0.0;
+                }
+            }
+        }
+    }
+
+    /// What the next step adds to the face: the constraint or bound off it that `d`
+    /// violates most, on the side it crosses (first), and every other violated bound (the
+    /// step box's bounds are reached or left by the dozen).
+    fn violated_set(&self, q: &QpData, d: &[f64], on_face: &[bool]) -> Vec<Active> {
+        let (n, m) = (self.n, self.m);
+        let cd = self.linearised(q, d);
+        let rows = (0..m).filter_map(|i| violated(cd[i], q.cl[i], q.cu[i]).map(|v| (i, v)));
+        let bounds = (0..n).filter_map(|j| violated(d[j], q.lb[j], q.ub[j]).map(|v| (m + j, v)));
+        let all: Vec<(usize, (f64, Side, f64))> =
+            rows.chain(bounds).filter(|(i, _)| !on_face[*i]).collect();
+        let worst = all
+            .iter()
+            .max_by(|a, b| a.1.0.total_cmp(&b.1.0))
+            .map(|w| w.0);
+        let (first, rest): (Vec<_>, Vec<_>) = all.into_iter().partition(|v| Some(v.0) == worst);
+        first
+            .into_iter()
+            .chain(rest.into_iter().filter(|v| v.0 >= m))
+            .map(|(index, (_, side, target))| Active {
+                index,
+                target,
+                side,
+            })
+            .collect()
+    }
+}
+
+/// Multipliers this small (relative to the largest) count as zero.
+fn sign_tol((_, lambda, z): &Iterate) -> f64 {
+    1e-10 * lambda.iter().chain(z).fold(1.0_f64, |a, v| a.max(v.abs()))
+}
+
+fn lerp(x: &mut Iterate, x1: &Iterate, t: f64) {
+    let mix = |a: &mut Vec<f64>, b: &[f64]| {
+        a.iter_mut().zip(b).for_each(|(a, b)| *a += t * (b - *a));
+    };
+    mix(&mut x.0, &x1.0);
+    mix(&mut x.1, &x1.1);
+    mix(&mut x.2, &x1.2);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A strictly convex QP with 14 variables, 2 equalities and 6 two-sided inequalities,
+    /// d = 0 feasible, the gradient pushing against rows and bounds.
+    struct Case {
+        hess: Vec<(usize, usize)>,
+        h: Vec<f64>,
+        jac: Vec<(usize, usize)>,
+        j: Vec<f64>,
+        g: Vec<f64>,
+        c: Vec<f64>,
+        cl: Vec<f64>,
+        cu: Vec<f64>,
+        lb: Vec<f64>,
+        ub: Vec<f64>,
+    }
+
+    fn case(seed: u64) -> Case {
+        let mut state = seed;
+        let mut rand = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        let (n, m) = (14, 8);
+        let mut hess = Vec::new();
+        let mut h = Vec::new();
+        for i in 0..n {
+            hess.push((i, i));
+            h.push(2.0 + rand());
+            if i + 1 < n {
+                hess.push((i, i + 1));
+                h.push(0.3 * rand());
+            }
+        }
+        let mut jac = Vec::new();
+        let mut j = Vec::new();
+        for r in 0..m {
+            for col in 0..n {
+                if (r + col) % 3 != 0 {
+                    jac.push((r, col));
+                    j.push(rand());
+                }
+            }
+        }
+        let c: Vec<f64> = (0..m).map(|_| 0.1 * rand()).collect();
+        let (mut cl, mut cu) = (c.clone(), c.clone());
+        for r in 2..m {
+            cl[r] = c[r] - 0.2 - 0.1 * rand().abs();
+            cu[r] = c[r] + 0.2 + 0.1 * rand().abs();
+        }
+        let g: Vec<f64> = (0..n).map(|_| 2.0 * rand()).collect();
+        Case {
+            hess,
+            h,
+            jac,
+            j,
+            g,
+            c,
+            cl,
+            cu,
+            lb: vec![-0.5; n],
+            ub: vec![0.4; n],
+        }
+    }
+
+    fn data(k: &Case) -> QpData<'_> {
+        QpData {
+            h: &k.h,
+            g: &k.g,
+            j: &k.j,
+            c: &k.c,
+            cl: &k.cl,
+            cu: &k.cu,
+            lb: &k.lb,
+            ub: &k.ub,
+            rho: 1e4,
+            delta: 0.0,
+            tol: 1e-9,
+        }
+    }
+
+    #[test]
+    fn warm_started_from_any_face_it_finds_the_interior_point_solution() {
+        let mut checked = 0;
+        for seed in 1..=20 {
+            let k = case(seed);
+            let (n, m) = (k.g.len(), k.c.len());
+            let mut qp = ElasticQp::new(n, m, &k.hess, &k.jac, &k.cl, &k.cu);
+            let q = data(&k);
+            // The reference: Clarabel, polished on its active set.
+            let ipm = qp.solve(&q).unwrap();
+            let exact = qp.polish(&q, &ipm).expect("the reference polishes");
+            let held = exact.lambda[2..].iter().chain(&exact.z);
+            assert!(
+                held.filter(|v| **v != 0.0).count() >= 3,
+                "seed {seed}: too few inequalities and bounds active"
+            );
+            // Starts: no face, the solution's face, and the solution's face on the wrong
+            // sides (every row and bound active at the solution claimed at its other bound).
+            let opposite = QpSolution {
+                lambda: exact.lambda.iter().map(|v| -v).collect(),
+                z: exact.z.iter().map(|v| -v).collect(),
+                ..exact.clone()
+            };
+            let none = QpSolution {
+                lambda: vec![0.0; m],
+                z: vec![0.0; n],
+                ..exact.clone()
+            };
+            for start in [&none, &exact, &opposite] {
+                let which = if std::ptr::eq(start, &none) {
+                    "none"
+                } else if std::ptr::eq(start, &exact) {
+                    "exact"
+                } else {
+                    "opposite"
+                };
+                let s = qp
+                    .dual_active_set(&q, start)
+                    .unwrap_or_else(|| panic!("seed {seed} from {which}: gave up"));
+                let err = |a: &[f64], b: &[f64]| {
+                    a.iter()
+                        .zip(b)
+                        .fold(0.0_f64, |e, (x, y)| e.max((x - y).abs()))
+                };
+                assert!(err(&s.d, &exact.d) < 1e-12, "seed {seed}: d {:?}", s.d);
+                assert!(err(&s.lambda, &exact.lambda) < 1e-10, "seed {seed}");
+                assert!(err(&s.z, &exact.z) < 1e-10, "seed {seed}");
+                assert!(
+                    err(&ipm.d, &exact.d) < 1e-5,
+                    "seed {seed}: Clarabel disagrees"
+                );
+            }
+            checked += 1;
+        }
+        assert_eq!(checked, 20);
+    }
+
+    #[test]
+    fn an_inconsistent_subproblem_is_given_up() {
+        // d0 + d1 = 1 with both variables at most 0.25: no feasible point.
+        let mut qp = ElasticQp::new(2, 1, &[(0, 0), (1, 1)], &[(0, 0), (0, 1)], &[0.0], &[0.0]);
+        let q = QpData {
+            h: &[1.0, 1.0],
+            g: &[0.0, 0.0],
+            j: &[1.0, 1.0],
+            c: &[-1.0],
+            cl: &[0.0],
+            cu: &[0.0],
+            lb: &[-1.0, -1.0],
+            ub: &[0.25, 0.25],
+            rho: 1e4,
+            delta: 0.0,
+            tol: 1e-9,
+        };
+        let start = QpSolution {
+            d: vec![0.0; 2],
+            s: vec![0.0],
+            lambda: vec![0.0],
+            z: vec![0.0; 2],
+            iterations: 0,
+            status: SolverStatus::Solved,
+        };
+        assert!(qp.dual_active_set(&q, &start).is_none());
+    }
+}
