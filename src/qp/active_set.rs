@@ -22,26 +22,12 @@
 //! removes its violation) and gives up when that fails, when a face is singular or when the
 //! steps run out. Its answer is kept only if it is a KKT point of the whole subproblem.
 
-use super::polish::{Active, FEAS_TOL, Side};
+use super::polish::{Active, Side, feas_tol, oriented, sign_tol};
 use super::{ElasticQp, QpData, QpSolution};
 use clarabel::solver::SolverStatus;
 
 /// Most face solves of one warm start (each one a bordered solve, mostly).
 const MAX_STEPS: usize = 60;
-
-/// The multiplier of `a`, oriented so that it is nonnegative when dual feasible.
-fn oriented(a: &Active, m: usize, lambda: &[f64], z: &[f64]) -> f64 {
-    let y = if a.index < m {
-        lambda[a.index]
-    } else {
-        z[a.index - m]
-    };
-    match a.side {
-        Side::Upper => y,
-        Side::Lower => -y,
-        Side::Equal => f64::INFINITY,
-    }
-}
 
 /// The side of `lo ≤ v ≤ hi` that holds with multiplier `y` (positive on the upper side),
 /// equalities always.
@@ -59,9 +45,9 @@ fn held(y: f64, lo: f64, hi: f64) -> Option<(Side, f64)> {
 
 /// How far `v` lies outside `[lo, hi]`, and the side it crossed; `None` within tolerance.
 fn violated(v: f64, lo: f64, hi: f64) -> Option<(f64, Side, f64)> {
-    if v > hi + FEAS_TOL * hi.abs().max(1.0) {
+    if v > hi + feas_tol(hi) {
         Some((v - hi, Side::Upper, hi))
-    } else if v < lo - FEAS_TOL * lo.abs().max(1.0) {
+    } else if v < lo - feas_tol(lo) {
         Some((lo - v, Side::Lower, lo))
     } else {
         None
@@ -95,7 +81,7 @@ impl ElasticQp {
         // Dual feasibility first: drop every inequality held with the wrong sign.
         loop {
             let before = active.len();
-            let tol = sign_tol(&x);
+            let tol = sign_tol(&x.1, &x.2);
             active.retain(|a| oriented(a, m, &x.1, &x.2) >= -tol);
             if active.len() == before {
                 break;
@@ -141,7 +127,7 @@ impl ElasticQp {
                     return None;
                 }
                 let x1 = self.face_solution(q, &active, false)?;
-                let tol = sign_tol(&x1);
+                let tol = sign_tol(&x1.1, &x1.2);
                 // An added constraint whose multiplier takes the wrong sign does not remove
                 // its violation on this face: it leaves again at once.
                 let before = active.len();
@@ -211,11 +197,6 @@ impl ElasticQp {
             })
             .collect()
     }
-}
-
-/// Multipliers this small (relative to the largest) count as zero.
-fn sign_tol((_, lambda, z): &Iterate) -> f64 {
-    1e-10 * lambda.iter().chain(z).fold(1.0_f64, |a, v| a.max(v.abs()))
 }
 
 fn lerp(x: &mut Iterate, x1: &Iterate, t: f64) {

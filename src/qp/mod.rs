@@ -10,7 +10,9 @@
 //! linearised infeasibility most. When the linearisation is consistent and ρ exceeds the
 //! multipliers, the slacks are zero and the step is the ordinary SQP step; the same
 //! subproblem without slacks ([`ElasticQp::solve_consistent`], `consistent.rs`) then gives it
-//! more cheaply, and active-set polishing (`polish.rs`) refines either answer.
+//! more cheaply, and active-set polishing (`polish.rs`) refines either answer. Before Clarabel is
+//! called, a dual active-set method warm-started on the last subproblem's face (`active_set.rs`)
+//! often solves the subproblem without an interior-point solve.
 //!
 //! The sparsity pattern is built once; each iteration only refills values, and the Clarabel
 //! solver is kept alive across iterations (data updates keep its symbolic factorisation).

@@ -29,7 +29,7 @@ use faer::sparse::{SparseColMatRef, SymbolicSparseColMat};
 use faer::{Conj, Mat, MatMut, Par};
 
 /// Feasibility tolerance of a polished step (scaled units).
-pub(super) const FEAS_TOL: f64 = 1e-9;
+const FEAS_TOL: f64 = 1e-9;
 /// Regularisation of the constraint block, removed again by iterative refinement: it keeps the
 /// factorisation defined when active rows are nearly dependent.
 const REG: f64 = 1e-12;
@@ -70,6 +70,31 @@ pub(super) struct Active {
     pub(super) index: usize,
     pub(super) target: f64,
     pub(super) side: Side,
+}
+
+/// How far past `bound` a value may lie and still count as within it.
+pub(super) fn feas_tol(bound: f64) -> f64 {
+    FEAS_TOL * bound.abs().max(1.0)
+}
+
+/// Multipliers this small (relative to the largest, and at least to 1) count as zero.
+pub(super) fn sign_tol(lambda: &[f64], z: &[f64]) -> f64 {
+    1e-10 * lambda.iter().chain(z).fold(1.0_f64, |a, v| a.max(v.abs()))
+}
+
+/// The multiplier of `a` (`m` constraint rows), oriented so that it is nonnegative when of
+/// the right sign; +∞ for an equality, which takes either.
+pub(super) fn oriented(a: &Active, m: usize, lambda: &[f64], z: &[f64]) -> f64 {
+    let y = if a.index < m {
+        lambda[a.index]
+    } else {
+        z[a.index - m]
+    };
+    match a.side {
+        Side::Upper => y,
+        Side::Lower => -y,
+        Side::Equal => f64::INFINITY,
+    }
 }
 
 /// The side of `lo ≤ v ≤ hi` a primal-dual active-set method predicts active from the value
@@ -271,23 +296,11 @@ impl ElasticQp {
         lambda: &[f64],
         z: &[f64],
     ) -> bool {
-        let mult_max = lambda.iter().chain(z).fold(1.0_f64, |a, v| a.max(v.abs()));
-        let sign_tol = 1e-10 * mult_max;
-        let signs_ok = active.iter().all(|a| {
-            let y = if a.index < self.m {
-                lambda[a.index]
-            } else {
-                z[a.index - self.m]
-            };
-            match a.side {
-                Side::Equal => true,
-                Side::Upper => y >= -sign_tol,
-                Side::Lower => y <= sign_tol,
-            }
-        });
-        let within = |v: f64, lo: f64, hi: f64| {
-            v >= lo - FEAS_TOL * lo.abs().max(1.0) && v <= hi + FEAS_TOL * hi.abs().max(1.0)
-        };
+        let tol = sign_tol(lambda, z);
+        let signs_ok = active
+            .iter()
+            .all(|a| oriented(a, self.m, lambda, z) >= -tol);
+        let within = |v: f64, lo: f64, hi: f64| v >= lo - feas_tol(lo) && v <= hi + feas_tol(hi);
         let cd = self.linearised(q, d);
         signs_ok
             && (0..self.m).all(|i| within(cd[i], q.cl[i], q.cu[i]))
@@ -400,8 +413,9 @@ impl ElasticQp {
 /// and a small dense Schur complement (the block-LU update of active-set QP solvers, Gill,
 /// Murray, Saunders and Wright 1990): an added constraint borders the base system with its
 /// row, a dropped one with a row that holds its multiplier at zero. Polishing passes, the
-/// blocked face step and the second-order correction move between such faces; a pass that
-/// changes many constraints, or new values, factorises a new base.
+/// blocked face step, the second-order correction and the dual active-set warm start
+/// (`active_set.rs`) move between such faces; a face that differs by more than
+/// `MAX_BORDER` constraints, or new values, factorises a new base.
 ///
 /// The base's matrix holds the rows of a superset of its face, those off the face reduced to
 /// `y = 0`, so that one pattern and symbolic factorisation serve every face that fits in it:
