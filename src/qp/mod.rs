@@ -44,23 +44,36 @@ pub struct Pattern {
 
 impl Pattern {
     pub fn new(nrows: usize, ncols: usize, entries: &[(usize, usize)]) -> Self {
-        let mut order: Vec<usize> = (0..entries.len()).collect();
-        order.sort_unstable_by_key(|&k| (entries[k].1, entries[k].0));
-        let mut colptr = vec![0; ncols + 1];
-        let mut rowval = Vec::new();
-        let mut position = vec![0; entries.len()];
-        let mut last: Option<(usize, usize)> = None;
-        for &k in &order {
-            let (r, c) = entries[k];
-            if last != Some((r, c)) {
-                rowval.push(r);
-                colptr[c + 1] += 1;
-                last = Some((r, c));
-            }
-            position[k] = rowval.len() - 1;
-        }
+        // A counting sort by column, then each (short) column by row: the face systems'
+        // patterns hold ~10⁵ entries, and one comparison sort of them all cost a tenth of
+        // the lifting solve.
+        let mut start = vec![0; ncols + 1];
+        entries.iter().for_each(|&(_, c)| start[c + 1] += 1);
         for c in 0..ncols {
-            colptr[c + 1] += colptr[c];
+            start[c + 1] += start[c];
+        }
+        let mut next = start.clone();
+        let mut order = vec![0; entries.len()];
+        for (k, &(_, c)) in entries.iter().enumerate() {
+            order[next[c]] = k;
+            next[c] += 1;
+        }
+        let mut colptr = vec![0; ncols + 1];
+        let mut rowval = Vec::with_capacity(entries.len());
+        let mut position = vec![0; entries.len()];
+        for c in 0..ncols {
+            let col = &mut order[start[c]..start[c + 1]];
+            col.sort_unstable_by_key(|&k| entries[k].0);
+            let mut last = None;
+            for &k in col.iter() {
+                let r = entries[k].0;
+                if last != Some(r) {
+                    rowval.push(r);
+                    last = Some(r);
+                }
+                position[k] = rowval.len() - 1;
+            }
+            colptr[c + 1] = rowval.len();
         }
         Pattern {
             nrows,
@@ -246,6 +259,8 @@ pub struct ElasticQp {
     nh: usize,
     /// The caller's Hessian and Jacobian entries (for polishing).
     hess: Vec<(usize, usize)>,
+    /// The Hessian entries the face systems carry ([`Self::with_face_hessian`]).
+    face_hess: Vec<bool>,
     jac: Vec<(usize, usize)>,
     /// For each Jacobian entry: its constraint row.
     j_rows: Vec<usize>,
@@ -302,6 +317,7 @@ impl ElasticQp {
             a_pat,
             nh: hess.len(),
             hess: hess.to_vec(),
+            face_hess: vec![true; hess.len()],
             jac: jac.to_vec(),
             j_rows: jac.iter().map(|e| e.0).collect(),
             rows,
@@ -314,6 +330,19 @@ impl ElasticQp {
             face_kkt: None,
             consistent: consistent::ConsistentQp::new(n, hess, jac, cl, cu),
         }
+    }
+
+    /// Leaves the Hessian entries that `keep` does not mark out of the face systems (the
+    /// polishing passes and the active-set method), whose subproblems must then hold zeros
+    /// there; a face subproblem that does not is given up. The SQP's Hessian pattern holds the
+    /// augmented term `J_Eᵀ J_E` beside the Lagrangian's blocks, and on a face that term is
+    /// zero: without its entries the face systems of lifting HS N = 50 have a tenth of the
+    /// Hessian entries, and their factors much less fill.
+    pub fn with_face_hessian(mut self, keep: Vec<bool>) -> Self {
+        assert_eq!(keep.len(), self.hess.len(), "one mark per Hessian entry");
+        self.face_hess = keep;
+        self.face_kkt = None;
+        self
     }
 
     /// After a failed subproblem: a fresh solver with ten times more static regularisation,

@@ -331,7 +331,7 @@ impl ElasticQp {
         let dim = n + active.len();
         let kkt = self
             .face_kkt
-            .get_or_insert_with(|| FaceKkt::new(n, m, &self.hess, &self.jac));
+            .get_or_insert_with(|| FaceKkt::new(n, m, (&self.hess, &self.face_hess), &self.jac));
         kkt.prepare(q, active)?;
         let mut rhs = vec![0.0; dim];
         rhs[..n].iter_mut().zip(q.g).for_each(|(r, g)| *r = -g);
@@ -351,22 +351,23 @@ impl ElasticQp {
             .iter()
             .enumerate()
             .for_each(|(p, a)| pos[a.index] = p);
-        let (hess, jac) = (&self.hess, &self.jac);
+        let jac = &self.jac;
         let residual = |kkt: &FaceKkt, x: &[f64]| {
-            let kx = kkt.product((hess, jac), q, &pos, x);
+            let kx = kkt.product(jac, q, &pos, x);
             let r: Vec<f64> = rhs.iter().zip(&kx).map(|(b, v)| b - v).collect();
             let rmax = r.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             (r, rmax)
         };
-        for _ in 0..3 {
+        let mut passes = 0;
+        let rmax = loop {
             let (mut r, rmax) = residual(kkt, &x);
-            if !rmax.is_finite() || rmax <= 1e-14 * scale {
-                break;
+            if !rmax.is_finite() || rmax <= 1e-14 * scale || passes == 3 {
+                break rmax;
             }
             kkt.solve(&mut r);
             x.iter_mut().zip(&r).for_each(|(x, r)| *x += r);
-        }
-        let (_, rmax) = residual(kkt, &x);
+            passes += 1;
+        };
         if rmax.is_nan() || rmax > 1e-10 * scale {
             return None;
         }
@@ -425,8 +426,13 @@ impl ElasticQp {
 pub(super) struct FaceKkt {
     n: usize,
     m: usize,
-    /// Per column of the symmetric H: (row, index of the value in `QpData::h`), both halves.
+    /// Per column of the symmetric H: (row, index of the value in `QpData::h`), both halves,
+    /// of the entries face systems carry.
     h_cols: Vec<Vec<(usize, usize)>>,
+    /// Those entries (row, column, index of the value), one triangle.
+    h_kept: Vec<(usize, usize, usize)>,
+    /// The indices of the entries they leave out, which must hold zeros.
+    h_zero: Vec<usize>,
     /// Per column of J: (constraint row, index of the value in `QpData::j`).
     j_cols: Vec<Vec<(usize, usize)>>,
     /// Per constraint row of J: (column, index of the value).
@@ -512,9 +518,23 @@ struct Border {
 }
 
 impl FaceKkt {
-    fn new(n: usize, m: usize, hess: &[(usize, usize)], jac: &[(usize, usize)]) -> Self {
+    /// `keep` marks the entries of `hess` that face systems carry (see
+    /// [`ElasticQp::with_face_hessian`]).
+    fn new(
+        n: usize,
+        m: usize,
+        (hess, keep): (&[(usize, usize)], &[bool]),
+        jac: &[(usize, usize)],
+    ) -> Self {
         let mut h_cols = vec![Vec::new(); n];
+        let mut h_kept = Vec::new();
+        let mut h_zero = Vec::new();
         for (k, &(i, j)) in hess.iter().enumerate() {
+            if !keep[k] {
+                h_zero.push(k);
+                continue;
+            }
+            h_kept.push((i, j, k));
             h_cols[j].push((i, k));
             if i != j {
                 h_cols[i].push((j, k));
@@ -530,6 +550,8 @@ impl FaceKkt {
             n,
             m,
             h_cols,
+            h_kept,
+            h_zero,
             j_cols,
             j_rows,
             system: None,
@@ -541,19 +563,14 @@ impl FaceKkt {
         }
     }
 
-    /// `K x` for the face's KKT matrix without regularisation, from the subproblem's patterns
-    /// of H (one triangle) and J; `pos[i]` is the position of active index `i` in the face
-    /// (`usize::MAX` if inactive).
-    fn product(
-        &self,
-        (hess, jac): (&[Entry], &[Entry]),
-        q: &QpData,
-        pos: &[usize],
-        x: &[f64],
-    ) -> Vec<f64> {
+    /// `K x` for the face's KKT matrix without regularisation, from the face systems' entries
+    /// of H and the subproblem's pattern of J; `pos[i]` is the position of active index `i`
+    /// in the face (`usize::MAX` if inactive).
+    fn product(&self, jac: &[Entry], q: &QpData, pos: &[usize], x: &[f64]) -> Vec<f64> {
         let n = self.n;
         let mut y = vec![0.0; x.len()];
-        for (&(i, j), &h) in hess.iter().zip(q.h) {
+        for &(i, j, k) in &self.h_kept {
+            let h = q.h[k];
             y[i] += h * x[j];
             if i != j {
                 y[j] += h * x[i];
@@ -767,6 +784,9 @@ impl FaceKkt {
     /// anew when the face does not fit in the last one, or fills too little of it).
     fn factorize_base(&mut self, q: &QpData, active: &[Active]) -> Option<()> {
         let (n, m) = (self.n, self.m);
+        if self.h_zero.iter().any(|&k| q.h[k] != 0.0) {
+            return None;
+        }
         self.key.iter().for_each(|&i| self.base_pos[i] = usize::MAX);
         self.key.clear();
         self.factored = None;

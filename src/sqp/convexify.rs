@@ -284,6 +284,14 @@ impl Convexifier {
         None
     }
 
+    /// The entries of [`Self::entries`] that [`Self::without_augmentation`] keeps.
+    pub fn face_entries(&self) -> Vec<bool> {
+        let end = self.entries.len() - self.n;
+        (0..self.entries.len())
+            .map(|k| k < self.n_elem || k >= end)
+            .collect()
+    }
+
     /// `vals` without `μ J_Eᵀ J_E`: on the face of the equality rows that term and its
     /// gradient shift cancel. The diagonal part (μ on variables held at a bound, with no
     /// gradient shift) stays: the convexity check counted on it.

@@ -262,7 +262,8 @@ impl<'a> Sqp<'a> {
         let (cl, cu) = nlp.constraint_bounds();
         let st = nlp.structure();
         let convex = convexify::Convexifier::new(n, m, &st.elements, &st.jac);
-        let mut qp = ElasticQp::new(n, m, &convex.entries, &st.jac, &cl, &cu);
+        let mut qp = ElasticQp::new(n, m, &convex.entries, &st.jac, &cl, &cu)
+            .with_face_hessian(convex.face_entries());
         qp.faer = set.faer_kkt;
         let sx = nlp.variable_scale();
         let wc = nlp.constraint_scale().iter().map(|s| 1.0 / s).collect();
