@@ -1141,6 +1141,49 @@ mod tests {
     }
 
     #[test]
+    fn face_systems_leave_out_unmarked_entries_only_where_they_are_zero() {
+        // H has a coupling entry (1, 0) that the mask leaves out of the face systems: with a
+        // zero there the face solves as with the full pattern; with a nonzero the face
+        // subproblem is given up rather than solved with the wrong matrix.
+        let hess = [(0, 0), (1, 0), (1, 1), (2, 2)];
+        let jac = [(0, 0), (0, 1), (1, 1), (1, 2)];
+        let inf = f64::INFINITY;
+        let (cl, cu) = ([-inf, -inf], [1.0, 2.0]);
+        let face = [Active {
+            index: 0,
+            target: 1.0,
+            side: Side::Upper,
+        }];
+        let solve = |h: &[f64], keep: Option<Vec<bool>>| {
+            let q = data(
+                h,
+                &[-1.0, 0.3, 0.7],
+                &[1.0, 2.0, -1.0, 1.0],
+                &[0.2, -0.1],
+                &cl,
+                &cu,
+                &[-10.0; 3],
+                &[10.0; 3],
+            );
+            let qp = ElasticQp::new(3, 2, &hess, &jac, &cl, &cu);
+            let mut qp = match keep {
+                Some(k) => qp.with_face_hessian(k),
+                None => qp,
+            };
+            qp.solve_face(&q, &face)
+        };
+        let keep = vec![true, false, true, true];
+        let full = solve(&[2.0, 0.0, 1.0, 3.0], None).expect("full pattern");
+        let masked = solve(&[2.0, 0.0, 1.0, 3.0], Some(keep.clone())).expect("masked");
+        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-14);
+        assert!(close(&full.0, &masked.0) && close(&full.1, &masked.1));
+        // (d0 + 2 d1 = 0.8 on the face.)
+        assert!((masked.0[0] + 2.0 * masked.0[1] - 0.8).abs() < 1e-12);
+        assert!(solve(&[2.0, 0.5, 1.0, 3.0], None).is_some());
+        assert!(solve(&[2.0, 0.5, 1.0, 3.0], Some(keep)).is_none());
+    }
+
+    #[test]
     fn a_bordered_face_solve_equals_a_factorisation_of_the_face() {
         // Three variables, H with a coupling, two rows: factorise the face {row 0, d2 ≥ −1},
         // then solve {row 1, d0 ≤ 0.5} (two added, two dropped) by the border, and compare
