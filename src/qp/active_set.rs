@@ -29,14 +29,20 @@ use clarabel::solver::SolverStatus;
 /// Most face solves of one warm start (each one a bordered solve, mostly).
 const MAX_STEPS: usize = 60;
 
-/// The side of `lo ≤ v ≤ hi` that holds with multiplier `y` (positive on the upper side),
-/// equalities always.
-fn held(y: f64, lo: f64, hi: f64) -> Option<(Side, f64)> {
+/// From an interior-point answer, inequalities and bounds start on the face when their
+/// multipliers exceed this fraction of the largest. Such an answer leaves every multiplier
+/// nonzero (lifting HS N = 200: all 29 275 inequalities and bounds, most of them below 1e-7
+/// beside 1e-2 on the active ones), and a start face holding them all is singular.
+const START_FRACTION: f64 = 1e-6;
+
+/// The side of `lo ≤ v ≤ hi` that holds with multiplier `y` (positive on the upper side) above
+/// `floor` in magnitude, equalities always.
+fn held(y: f64, floor: f64, lo: f64, hi: f64) -> Option<(Side, f64)> {
     if lo == hi {
         Some((Side::Equal, lo))
-    } else if y > 0.0 && hi.is_finite() {
+    } else if y > floor && hi.is_finite() {
         Some((Side::Upper, hi))
-    } else if y < 0.0 && lo.is_finite() {
+    } else if y < -floor && lo.is_finite() {
         Some((Side::Lower, lo))
     } else {
         None
@@ -58,18 +64,34 @@ type Iterate = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 impl ElasticQp {
     /// The solution of `q` (without slacks) by the dual active-set method, started on the
-    /// face that `start`'s multipliers hold active; `None` if it gives up.
-    pub fn dual_active_set(&mut self, q: &QpData, start: &QpSolution) -> Option<QpSolution> {
+    /// face that `start`'s multipliers hold active (those above [`START_FRACTION`] of the
+    /// largest when they are an `interior`-point answer's); `None` if it gives up.
+    pub fn dual_active_set(
+        &mut self,
+        q: &QpData,
+        start: &QpSolution,
+        interior: bool,
+    ) -> Option<QpSolution> {
         let (n, m) = (self.n, self.m);
+        let largest = (0..m)
+            .filter(|&i| q.cl[i] != q.cu[i])
+            .map(|i| start.lambda[i])
+            .chain(start.z.iter().copied())
+            .fold(0.0_f64, |a, y| a.max(y.abs()));
+        let floor = if interior {
+            START_FRACTION * largest
+        } else {
+            0.0
+        };
         let rows = (0..m).filter_map(|i| {
-            held(start.lambda[i], q.cl[i], q.cu[i]).map(|(side, target)| Active {
+            held(start.lambda[i], floor, q.cl[i], q.cu[i]).map(|(side, target)| Active {
                 index: i,
                 target,
                 side,
             })
         });
         let bounds = (0..n).filter_map(|j| {
-            held(start.z[j], q.lb[j], q.ub[j]).map(|(side, target)| Active {
+            held(start.z[j], floor, q.lb[j], q.ub[j]).map(|(side, target)| Active {
                 index: m + j,
                 target,
                 side,
@@ -309,8 +331,9 @@ mod tests {
                 held.filter(|v| **v != 0.0).count() >= 3,
                 "seed {seed}: too few inequalities and bounds active"
             );
-            // Starts: no face, the solution's face, and the solution's face on the wrong
-            // sides (every row and bound active at the solution claimed at its other bound).
+            // Starts: no face, the solution's face, the solution's face on the wrong sides
+            // (every row and bound active at the solution claimed at its other bound), and
+            // Clarabel's answer itself, whose multipliers are all nonzero.
             let opposite = QpSolution {
                 lambda: exact.lambda.iter().map(|v| -v).collect(),
                 z: exact.z.iter().map(|v| -v).collect(),
@@ -321,16 +344,22 @@ mod tests {
                 z: vec![0.0; n],
                 ..exact.clone()
             };
-            for start in [&none, &exact, &opposite] {
+            assert!(
+                ipm.lambda.iter().chain(&ipm.z).all(|v| *v != 0.0),
+                "seed {seed}: an interior-point answer with zero multipliers"
+            );
+            for start in [&none, &exact, &opposite, &ipm] {
                 let which = if std::ptr::eq(start, &none) {
                     "none"
                 } else if std::ptr::eq(start, &exact) {
                     "exact"
-                } else {
+                } else if std::ptr::eq(start, &opposite) {
                     "opposite"
+                } else {
+                    "interior point"
                 };
                 let s = qp
-                    .dual_active_set(&q, start)
+                    .dual_active_set(&q, start, std::ptr::eq(start, &ipm))
                     .unwrap_or_else(|| panic!("seed {seed} from {which}: gave up"));
                 let err = |a: &[f64], b: &[f64]| {
                     a.iter()
@@ -375,6 +404,6 @@ mod tests {
             iterations: 0,
             status: SolverStatus::Solved,
         };
-        assert!(qp.dual_active_set(&q, &start).is_none());
+        assert!(qp.dual_active_set(&q, &start, false).is_none());
     }
 }

@@ -33,6 +33,10 @@ const FEAS_TOL: f64 = 1e-9;
 /// Regularisation of the constraint block, removed again by iterative refinement: it keeps the
 /// factorisation defined when active rows are nearly dependent.
 const REG: f64 = 1e-12;
+/// Iterative refinement of a face solve stops at this residual, relative to the right-hand
+/// side. One solve of lifting's faces mostly leaves 1e-14 to 1e-13: refining that further took
+/// 40 % of the face solves (lifting HS N = 50).
+const REFINE_TOL: f64 = 1e-12;
 /// Most constraints a face may differ from the factorised one by and still be solved with its
 /// factors (a bordered solve costs one base solve per constraint).
 const MAX_BORDER: usize = 32;
@@ -361,7 +365,7 @@ impl ElasticQp {
         let mut passes = 0;
         let rmax = loop {
             let (mut r, rmax) = residual(kkt, &x);
-            if !rmax.is_finite() || rmax <= 1e-14 * scale || passes == 3 {
+            if !rmax.is_finite() || rmax <= REFINE_TOL * scale || passes == 3 {
                 break rmax;
             }
             kkt.solve(&mut r);
@@ -1175,7 +1179,11 @@ mod tests {
         let keep = vec![true, false, true, true];
         let full = solve(&[2.0, 0.0, 1.0, 3.0], None).expect("full pattern");
         let masked = solve(&[2.0, 0.0, 1.0, 3.0], Some(keep.clone())).expect("masked");
-        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-14);
+        let close = |x: &[f64], y: &[f64]| {
+            x.iter()
+                .zip(y)
+                .all(|(a, b)| (a - b).abs() < 10.0 * REFINE_TOL)
+        };
         assert!(close(&full.0, &masked.0) && close(&full.1, &masked.1));
         // (d0 + 2 d1 = 0.8 on the face.)
         assert!((masked.0[0] + 2.0 * masked.0[1] - 0.8).abs() < 1e-12);
@@ -1215,11 +1223,13 @@ mod tests {
         assert_eq!(bordered.face_kkt.as_ref().unwrap().border.rows.len(), 4);
         let mut fresh = ElasticQp::new(3, 2, &hess, &jac, &cl, &cu);
         let f = fresh.solve_face(&q, &face).expect("factorised face");
-        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-12);
+        // (To the refinement's tolerance, relative to the right-hand side's size, about 2.)
+        let tol = 10.0 * REFINE_TOL;
+        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(a, b)| (a - b).abs() < tol);
         assert!(close(&b.0, &f.0) && close(&b.1, &f.1) && close(&b.2, &f.2));
         // The face's constraints hold: row 1 (−0.1 − d1 + d2) at its upper side, d0 at its
         // bound.
-        assert!((-b.0[1] + b.0[2] - 2.1).abs() < 1e-12 && (b.0[0] - 0.5).abs() < 1e-12);
+        assert!((-b.0[1] + b.0[2] - 2.1).abs() < tol && (b.0[0] - 0.5).abs() < tol);
         assert!(
             b.1[0] == 0.0 && b.2[2] == 0.0,
             "dropped multipliers are zero"

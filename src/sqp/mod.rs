@@ -224,22 +224,36 @@ fn active_face(s: &QpSolution, cl: &[f64], cu: &[f64]) -> (Vec<bool>, Vec<bool>)
 }
 
 impl<'a> Sqp<'a> {
-    /// The exact subproblem's solution found by polishing passes from `start` (the warm
-    /// start): kept only if it is a KKT point within the penalty on whose face the exact
-    /// Hessian `exact` is positive definite, after a shift of at most [`FACE_MAX_SHIFT`]
-    /// (then the passes are repeated with the shifted Hessian). `face` is the subproblem in
-    /// the polishing passes' form.
+    /// The exact subproblem's solution found by the dual active-set method from `start` (the
+    /// warm start; `interior` if its multipliers are an interior-point answer's), kept as
+    /// [`Self::exact_on_face`] keeps it. `face` is the subproblem in the
+    /// polishing passes' form.
     fn exact_warm_start(
         &mut self,
         face: &QpArgs,
         exact: &[f64],
-        start: &QpSolution,
+        (start, interior): (&QpSolution, bool),
         (rho, prox): (f64, f64),
     ) -> Option<QpSolution> {
         let w = self
             .qp
-            .dual_active_set(&face.data(rho, prox), start)
-            .filter(|w| shortcut::within(w, rho, self.set.rho_max))?;
+            .dual_active_set(&face.data(rho, prox), start, interior)?;
+        self.exact_on_face(face, exact, w, (rho, prox))
+    }
+
+    /// `w`, a KKT point of the exact subproblem `face`, kept only if it is within the penalty
+    /// and the exact Hessian `exact` is positive definite on its face, after a shift of at
+    /// most [`FACE_MAX_SHIFT`] (then polished again with the shifted Hessian).
+    fn exact_on_face(
+        &mut self,
+        face: &QpArgs,
+        exact: &[f64],
+        w: QpSolution,
+        (rho, prox): (f64, f64),
+    ) -> Option<QpSolution> {
+        if !shortcut::within(&w, rho, self.set.rho_max) {
+            return None;
+        }
         let (rows, held) = active_face(&w, face.cl, face.cu);
         let (h_shifted, shift) =
             self.convex
@@ -683,8 +697,12 @@ impl<'a> Sqp<'a> {
                         g: &g,
                         ..args
                     };
-                    trial =
-                        self.exact_warm_start(&face, &exact, &shortcuts.start(&lam), (rho, prox));
+                    trial = self.exact_warm_start(
+                        &face,
+                        &exact,
+                        (&shortcuts.start(&lam), shortcuts.interior()),
+                        (rho, prox),
+                    );
                     trial_polished = trial.is_some();
                     shortcuts.exact_outcome(trial_polished);
                 }
@@ -1031,7 +1049,7 @@ impl<'a> Sqp<'a> {
             }
             // A multiplier of the step box is not a bound multiplier of the NLP: keeping it
             // would cancel the dual residual and report a box-limited step as converged.
-            shortcuts.taken(&s);
+            shortcuts.taken(&s, !polished);
             for j in 0..self.n {
                 let at_true_bound = if s.z[j] > 0.0 {
                     xu[j] - p.xs[j] <= trust

@@ -44,6 +44,8 @@ pub(super) struct Shortcuts {
     exact: Backoff,
     /// The last subproblem's bound multipliers, the step box's included.
     z: Vec<f64>,
+    /// The step taken last, and its multipliers, are an interior-point answer's.
+    interior: bool,
     /// This iteration tried the plain form and did not keep it.
     inconsistent: bool,
 }
@@ -79,6 +81,7 @@ impl Shortcuts {
             warm: Backoff::default(),
             exact: Backoff::default(),
             z: vec![0.0; n],
+            interior: false,
             inconsistent: false,
         }
     }
@@ -108,7 +111,7 @@ impl Shortcuts {
         }
         if warm_ok && self.consistent && self.warm.wait == 0 {
             let w = qp
-                .dual_active_set(face, &self.start(lambda))
+                .dual_active_set(face, &self.start(lambda), self.interior)
                 .filter(|w| within(w, rho, rho_max));
             self.warm.outcome(w.is_some());
             if let Some(w) = w {
@@ -171,8 +174,15 @@ impl Shortcuts {
         self.consistent |= !self.inconsistent && s.s.iter().all(|&v| v <= CONSISTENT_SLACK);
     }
 
-    /// The subproblem solution the step was taken from.
-    pub(super) fn taken(&mut self, s: &QpSolution) {
+    /// The subproblem solution the step was taken from, and whether it is an interior-point
+    /// answer (not the solution of a face).
+    pub(super) fn taken(&mut self, s: &QpSolution, interior: bool) {
         self.z.copy_from_slice(&s.z);
+        self.interior = interior;
+    }
+
+    /// Whether the warm start's multipliers are an interior-point answer's.
+    pub(super) fn interior(&self) -> bool {
+        self.interior
     }
 }
