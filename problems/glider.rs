@@ -56,7 +56,7 @@
 //! the other basin. With tf scaled by the flight's duration (`scale: Some(100.0)`, a
 //! problem-side choice like y's), trapezoidal N = 100 from the COPS guess converges to
 //! 1255.0586005543, COPS's optimum, in about 160 iterations; trapezoidal N = 400 and
-//! Hermite–Simpson N = 200 reach the mesh-converged references in 45 and 38 (to 1e-12,
+//! Hermite–Simpson N = 200 reach the mesh-converged references in 44 and 37 (to 1e-12,
 //! converged; they ended `Acceptable` after about 80 and 125, the dual residual stalling
 //! near 1e-7, before the dual active-set warm start). Not robust to that
 //! choice: a scale of 30 lets the iterates run away (x(tf) → 1e7, `Infeasible`), and from

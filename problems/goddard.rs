@@ -48,7 +48,8 @@
 //! fixed the trapezoidal solve: multipliers taken back from the augmented subproblem and
 //! polishing Clarabel's answers on their active set; it now converges in 20 iterations to
 //! 1.0128366124, 4.6e-9 from the independent value (18 iterations since the active-set face
-//! step). Hermite–Simpson N = 400 stops at the iteration limit on the singular arc
+//! step, 19 since the warm start drops interior-point multipliers below 1e-6 of the
+//! largest). Hermite–Simpson N = 400 stops at the iteration limit on the singular arc
 //! (`Acceptable` after 500 iterations, 3.6e-8 from its reference, within the 1e-7 the
 //! library test allows, which solves both). It converged in 253 iterations for a while, but
 //! only because the step box was opened fully after short steps whose model error fell below
