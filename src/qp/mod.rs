@@ -336,8 +336,8 @@ impl ElasticQp {
     /// polishing passes and the active-set method), whose subproblems must then hold zeros
     /// there; a face subproblem that does not is given up. The SQP's Hessian pattern holds the
     /// augmented term `J_Eᵀ J_E` beside the Lagrangian's blocks, and on a face that term is
-    /// zero: without its entries the face systems of lifting HS N = 50 have a tenth of the
-    /// Hessian entries, and their factors much less fill.
+    /// zero: without its entries the face systems of lifting HS N = 50 have a seventh of the
+    /// Hessian entries (23 285 of the 168 645 listed), and their factors much less fill.
     pub fn with_face_hessian(mut self, keep: Vec<bool>) -> Self {
         assert_eq!(keep.len(), self.hess.len(), "one mark per Hessian entry");
         self.face_hess = keep;

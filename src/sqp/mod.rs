@@ -225,9 +225,10 @@ fn active_face(s: &QpSolution, cl: &[f64], cu: &[f64]) -> (Vec<bool>, Vec<bool>)
 
 impl<'a> Sqp<'a> {
     /// The exact subproblem's solution found by the dual active-set method from `start` (the
-    /// warm start; `interior` if its multipliers are an interior-point answer's), kept as
-    /// [`Self::exact_on_face`] keeps it. `face` is the subproblem in the
-    /// polishing passes' form.
+    /// warm start; `interior` if its multipliers are an interior-point answer's): kept only if
+    /// it is within the penalty and the exact Hessian `exact` is positive definite on its
+    /// face, after a shift of at most [`FACE_MAX_SHIFT`] (then it is polished again with the
+    /// shifted Hessian). `face` is the subproblem in the polishing passes' form.
     fn exact_warm_start(
         &mut self,
         face: &QpArgs,
@@ -237,23 +238,8 @@ impl<'a> Sqp<'a> {
     ) -> Option<QpSolution> {
         let w = self
             .qp
-            .dual_active_set(&face.data(rho, prox), start, interior)?;
-        self.exact_on_face(face, exact, w, (rho, prox))
-    }
-
-    /// `w`, a KKT point of the exact subproblem `face`, kept only if it is within the penalty
-    /// and the exact Hessian `exact` is positive definite on its face, after a shift of at
-    /// most [`FACE_MAX_SHIFT`] (then polished again with the shifted Hessian).
-    fn exact_on_face(
-        &mut self,
-        face: &QpArgs,
-        exact: &[f64],
-        w: QpSolution,
-        (rho, prox): (f64, f64),
-    ) -> Option<QpSolution> {
-        if !shortcut::within(&w, rho, self.set.rho_max) {
-            return None;
-        }
+            .dual_active_set(&face.data(rho, prox), start, interior)
+            .filter(|w| shortcut::within(w, rho, self.set.rho_max))?;
         let (rows, held) = active_face(&w, face.cl, face.cu);
         let (h_shifted, shift) =
             self.convex
