@@ -47,11 +47,11 @@ fn cases(n: u32) -> ProptestConfig {
         .ok()
         .and_then(|s| s.parse().ok())
         .unwrap_or(n);
-    // (`ProptestConfig::default()` reads `PROPTEST_RNG_SEED`.)
+    // (`ProptestConfig::default()` reads `PROPTEST_RNG_SEED`; without it the seed is random.)
     let default = ProptestConfig::default();
-    let rng_seed = match std::env::var("PROPTEST_RNG_SEED") {
-        Ok(_) => default.rng_seed,
-        Err(_) => RngSeed::Fixed(SEED),
+    let rng_seed = match default.rng_seed {
+        RngSeed::Random => RngSeed::Fixed(SEED),
+        fixed => fixed,
     };
     ProptestConfig {
         cases: n,

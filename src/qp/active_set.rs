@@ -73,12 +73,12 @@ impl ElasticQp {
         interior: bool,
     ) -> Option<QpSolution> {
         let (n, m) = (self.n, self.m);
-        let largest = (0..m)
-            .filter(|&i| q.cl[i] != q.cu[i])
-            .map(|i| start.lambda[i])
-            .chain(start.z.iter().copied())
-            .fold(0.0_f64, |a, y| a.max(y.abs()));
         let floor = if interior {
+            let largest = (0..m)
+                .filter(|&i| q.cl[i] != q.cu[i])
+                .map(|i| start.lambda[i])
+                .chain(start.z.iter().copied())
+                .fold(0.0_f64, |a, y| a.max(y.abs()));
             START_FRACTION * largest
         } else {
             0.0

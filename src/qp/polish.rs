@@ -1144,15 +1144,25 @@ mod tests {
         assert!((p.z[0] - 0.5).abs() < 1e-10 && p.z[1] == 0.0, "{:?}", p.z);
     }
 
+    /// The three-variable QP the face tests share: the patterns of H (with a coupling) and J,
+    /// and the bounds of its two rows, both one-sided (≤ 1 and ≤ 2).
+    #[allow(clippy::type_complexity)]
+    fn three_variables() -> ([(usize, usize); 4], [(usize, usize); 4], [f64; 2], [f64; 2]) {
+        let inf = f64::INFINITY;
+        (
+            [(0, 0), (1, 0), (1, 1), (2, 2)],
+            [(0, 0), (0, 1), (1, 1), (1, 2)],
+            [-inf, -inf],
+            [1.0, 2.0],
+        )
+    }
+
     #[test]
     fn face_systems_leave_out_unmarked_entries_only_where_they_are_zero() {
         // H has a coupling entry (1, 0) that the mask leaves out of the face systems: with a
         // zero there the face solves as with the full pattern; with a nonzero the face
         // subproblem is given up rather than solved with the wrong matrix.
-        let hess = [(0, 0), (1, 0), (1, 1), (2, 2)];
-        let jac = [(0, 0), (0, 1), (1, 1), (1, 2)];
-        let inf = f64::INFINITY;
-        let (cl, cu) = ([-inf, -inf], [1.0, 2.0]);
+        let (hess, jac, cl, cu) = three_variables();
         let face = [Active {
             index: 0,
             target: 1.0,
@@ -1196,10 +1206,7 @@ mod tests {
         // Three variables, H with a coupling, two rows: factorise the face {row 0, d2 ≥ −1},
         // then solve {row 1, d0 ≤ 0.5} (two added, two dropped) by the border, and compare
         // with a fresh factorisation of that face.
-        let hess = [(0, 0), (1, 0), (1, 1), (2, 2)];
-        let jac = [(0, 0), (0, 1), (1, 1), (1, 2)];
-        let inf = f64::INFINITY;
-        let (cl, cu) = ([-inf, -inf], [1.0, 2.0]);
+        let (hess, jac, cl, cu) = three_variables();
         let q = data(
             &[2.0, 0.5, 1.0, 3.0],
             &[-1.0, 0.3, 0.7],
