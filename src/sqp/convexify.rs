@@ -204,26 +204,29 @@ impl Convexifier {
     ) -> (Vec<f64>, Convexity) {
         let jtj;
         (jtj, self.weight) = self.augmentation(jv, |r| resid[r].is_some(), bound_active);
-        let mut mu = self.mu;
         let mu0 = self.mu;
-        for _ in 0..5 {
+        let mut ladder = vec![mu0];
+        while ladder.len() < 5 && ladder[ladder.len() - 1] * 10.0 <= 1e6 {
+            ladder.push(ladder[ladder.len() - 1] * 10.0);
+        }
+        let with_mu = |mu: f64| {
             let mut v = exact.to_vec();
             v.extend(jtj.iter().map(|x| mu * x));
-            if self.is_positive_definite(&v, prox) {
-                self.mu = (mu * 0.5).max(1e-2);
-                for r in &self.rows {
-                    if let Some(res) = resid[r.row] {
-                        for &(k, sl) in &r.entries {
-                            g[r.cols[sl]] += mu * self.weight[r.row] * jv[k] * res;
-                        }
+            v
+        };
+        if let Some(k) = first_true(ladder.len(), |k| {
+            self.is_positive_definite(&with_mu(ladder[k]), prox)
+        }) {
+            let mu = ladder[k];
+            self.mu = (mu * 0.5).max(1e-2);
+            for r in &self.rows {
+                if let Some(res) = resid[r.row] {
+                    for &(k, sl) in &r.entries {
+                        g[r.cols[sl]] += mu * self.weight[r.row] * jv[k] * res;
                     }
                 }
-                return (v, Convexity::Exact(mu));
             }
-            mu *= 10.0;
-            if mu > 1e6 {
-                break;
-            }
+            return (with_mu(mu), Convexity::Exact(mu));
         }
         // Not provably convex, but the subproblem may still be well posed: what Clarabel's
         // KKT factorisation needs is the right inertia (H positive definite on the null
@@ -265,20 +268,23 @@ impl Convexifier {
             deltas.push(d);
             d *= 10.0;
         }
-        for &delta in &deltas {
-            for mu in [1e2, 1e4, 1e6] {
-                let mut v = exact.to_vec();
-                v.extend(jtj.iter().map(|x| mu * x));
-                let nd = v.len() - self.n;
-                v[nd..].iter_mut().for_each(|x| *x += delta);
-                if self.is_positive_definite(&v, prox) {
-                    self.face_delta = delta;
-                    let mut out = exact.to_vec();
-                    out.extend(std::iter::repeat_n(0.0, n_jtj));
-                    out.extend(std::iter::repeat_n(delta, self.n));
-                    return Some((out, delta));
-                }
-            }
+        // (Only the largest μ is tried: any smaller one that works, it does too.)
+        let shifted = |delta: f64| {
+            let mut v = exact.to_vec();
+            v.extend(jtj.iter().map(|x| FACE_MU * x));
+            let nd = v.len() - self.n;
+            v[nd..].iter_mut().for_each(|x| *x += delta);
+            v
+        };
+        if let Some(k) = first_true(deltas.len(), |k| {
+            self.is_positive_definite(&shifted(deltas[k]), prox)
+        }) {
+            let delta = deltas[k];
+            self.face_delta = delta;
+            let mut out = exact.to_vec();
+            out.extend(std::iter::repeat_n(0.0, n_jtj));
+            out.extend(std::iter::repeat_n(delta, self.n));
+            return Some((out, delta));
         }
         self.face_delta = max_delta;
         None
@@ -315,6 +321,34 @@ impl Convexifier {
         v.extend(std::iter::repeat_n(0.0, n_jtj + self.n));
         (v, Convexity::Clamped)
     }
+}
+
+/// The weight of the face's augmented term in [`Convexifier::face`]'s test.
+const FACE_MU: f64 = 1e6;
+
+/// The first of `0..len` at which `holds` is true, for a `holds` that once true stays true
+/// (a positive definite `H + μ JᵀWJ + δI` stays so for larger μ and δ): the first, then the
+/// last, then a bisection, so that a ladder that fails throughout costs two factorisations.
+fn first_true(len: usize, mut holds: impl FnMut(usize) -> bool) -> Option<usize> {
+    if len == 0 {
+        return None;
+    }
+    if holds(0) {
+        return Some(0);
+    }
+    if len == 1 || !holds(len - 1) {
+        return None;
+    }
+    let (mut lo, mut hi) = (0, len - 1);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if holds(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Some(hi)
 }
 
 /// The upper-triangle entries `(r ≤ c)` of every element, in element order, row-major.
@@ -377,6 +411,36 @@ pub fn element_values(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn first_true_finds_the_switch_of_a_monotone_test_in_few_calls() {
+        for len in 0..12 {
+            for switch in 0..=len {
+                let mut calls = 0;
+                let found = first_true(len, |k| {
+                    calls += 1;
+                    k >= switch
+                });
+                assert_eq!(
+                    found,
+                    (switch < len).then_some(switch),
+                    "len {len}, switch {switch}"
+                );
+                // The first, the last, then a bisection of what lies between.
+                let bound = 2 + (len.max(2) - 1).next_power_of_two().ilog2() as usize;
+                assert!(
+                    calls <= bound,
+                    "{calls} calls for len {len}, switch {switch}"
+                );
+                if switch == 0 || switch == len {
+                    assert!(
+                        calls <= 2,
+                        "a ladder that holds or fails throughout: {calls} calls"
+                    );
+                }
+            }
+        }
+    }
 
     #[test]
     fn indefinite_block_becomes_psd_with_same_eigenvectors() {
