@@ -919,7 +919,7 @@ impl<'a> Sqp<'a> {
                                 (&qp_args, &face),
                                 (&p, xl, xu),
                                 &ct,
-                                &s,
+                                (&s, !polished),
                                 (rho, prox),
                                 &mut delta,
                                 &mut qp_total,
@@ -1220,14 +1220,16 @@ impl<'a> Sqp<'a> {
     /// Only the constraints' values change, so the step's active set is nearly always the
     /// correction's: polishing passes from it (on the subproblem's `face` form) solve the
     /// correction with a factorisation or two, as IPOPT's correction reuses its KKT
-    /// factorisation. Clarabel solves it only when they do not settle.
+    /// factorisation. When they do not settle, the dual active-set method from the step's
+    /// multipliers (`interior` if they are an interior-point answer's) reaches the
+    /// correction's face in a few more; Clarabel solves it only when that gives up too.
     #[allow(clippy::too_many_arguments)]
     fn second_order_correction(
         &mut self,
         (a, face): (&QpArgs, &QpArgs),
         (p, xl, xu): (&Point, &[f64], &[f64]),
         c_trial: &[f64],
-        step: &QpSolution,
+        (step, interior): (&QpSolution, bool),
         (rho, prox): (f64, f64),
         delta: &mut f64,
         qp_total: &mut usize,
@@ -1235,9 +1237,12 @@ impl<'a> Sqp<'a> {
     ) -> Option<(Vec<f64>, f64, f64)> {
         let jd = self.jac_times(a.j, &step.d);
         let c_soc: Vec<f64> = (0..self.m).map(|i| c_trial[i] - jd[i]).collect();
-        let warm = self
-            .qp
-            .polish(&QpArgs { c: &c_soc, ..*face }.data(rho, prox), step);
+        let data = QpArgs { c: &c_soc, ..*face }.data(rho, prox);
+        let warm = self.qp.polish(&data, step).or_else(|| {
+            self.qp
+                .dual_active_set(&data, step, interior)
+                .filter(|w| shortcut::within(w, rho, self.set.rho_max))
+        });
         let s = match warm {
             Some(s) => s,
             None => self.solve_qp(&QpArgs { c: &c_soc, ..*a }, rho, delta, qp_total, observer)?,
