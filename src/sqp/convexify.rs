@@ -268,7 +268,7 @@ impl Convexifier {
             deltas.push(d);
             d *= 10.0;
         }
-        // (Only the largest μ is tried: any smaller one that works, it does too.)
+        // (Only the largest μ is tried: wherever a smaller one passes, it passes too.)
         let shifted = |delta: f64| {
             let mut v = exact.to_vec();
             v.extend(jtj.iter().map(|x| FACE_MU * x));
