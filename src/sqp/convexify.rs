@@ -205,17 +205,24 @@ impl Convexifier {
         let jtj;
         (jtj, self.weight) = self.augmentation(jv, |r| resid[r].is_some(), bound_active);
         let mu0 = self.mu;
-        let mut ladder = vec![mu0];
-        while ladder.len() < 5 && ladder[ladder.len() - 1] * 10.0 <= 1e6 {
-            ladder.push(ladder[ladder.len() - 1] * 10.0);
-        }
+        let ladder: Vec<f64> = std::iter::successors(Some(mu0), |mu| Some(mu * 10.0))
+            .take_while(|&mu| mu == mu0 || mu <= 1e6)
+            .take(5)
+            .collect();
         let with_mu = |mu: f64| {
             let mut v = exact.to_vec();
             v.extend(jtj.iter().map(|x| mu * x));
             v
         };
+        // The answer is the last rung that passed: its matrix is kept rather than rebuilt.
+        let mut passed = Vec::new();
         if let Some(k) = first_true(ladder.len(), |k| {
-            self.is_positive_definite(&with_mu(ladder[k]), prox)
+            let v = with_mu(ladder[k]);
+            let pd = self.is_positive_definite(&v, prox);
+            if pd {
+                passed = v;
+            }
+            pd
         }) {
             let mu = ladder[k];
             self.mu = (mu * 0.5).max(1e-2);
@@ -226,7 +233,7 @@ impl Convexifier {
                     }
                 }
             }
-            return (with_mu(mu), Convexity::Exact(mu));
+            return (passed, Convexity::Exact(mu));
         }
         // Not provably convex, but the subproblem may still be well posed: what Clarabel's
         // KKT factorisation needs is the right inertia (H positive definite on the null
@@ -329,6 +336,7 @@ const FACE_MU: f64 = 1e6;
 /// The first of `0..len` at which `holds` is true, for a `holds` that once true stays true
 /// (a positive definite `H + μ JᵀWJ + δI` stays so for larger μ and δ): the first, then the
 /// last, then a bisection, so that a ladder that fails throughout costs two factorisations.
+/// The index returned is the last one at which `holds` was found true.
 fn first_true(len: usize, mut holds: impl FnMut(usize) -> bool) -> Option<usize> {
     if len == 0 {
         return None;
@@ -417,10 +425,15 @@ mod tests {
         for len in 0..12 {
             for switch in 0..=len {
                 let mut calls = 0;
+                let mut last_true = None;
                 let found = first_true(len, |k| {
                     calls += 1;
+                    if k >= switch {
+                        last_true = Some(k);
+                    }
                     k >= switch
                 });
+                assert_eq!(found, last_true, "the answer is the last index found true");
                 assert_eq!(
                     found,
                     (switch < len).then_some(switch),

@@ -236,10 +236,13 @@ impl<'a> Sqp<'a> {
         (start, interior): (&QpSolution, bool),
         (rho, prox): (f64, f64),
     ) -> Option<QpSolution> {
-        let w = self
-            .qp
-            .dual_active_set(&face.data(rho, prox), start, interior)
-            .filter(|w| shortcut::within(w, rho, self.set.rho_max))?;
+        let w = shortcut::warm_start(
+            &mut self.qp,
+            &face.data(rho, prox),
+            start,
+            interior,
+            self.set.rho_max,
+        )?;
         let (rows, held) = active_face(&w, face.cl, face.cu);
         let (h_shifted, shift) =
             self.convex
@@ -1239,9 +1242,7 @@ impl<'a> Sqp<'a> {
         let c_soc: Vec<f64> = (0..self.m).map(|i| c_trial[i] - jd[i]).collect();
         let data = QpArgs { c: &c_soc, ..*face }.data(rho, prox);
         let warm = self.qp.polish(&data, step).or_else(|| {
-            self.qp
-                .dual_active_set(&data, step, interior)
-                .filter(|w| shortcut::within(w, rho, self.set.rho_max))
+            shortcut::warm_start(&mut self.qp, &data, step, interior, self.set.rho_max)
         });
         let s = match warm {
             Some(s) => s,

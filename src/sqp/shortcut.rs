@@ -73,6 +73,19 @@ pub(super) fn within(s: &QpSolution, rho: f64, rho_max: f64) -> bool {
     lmax < rho || rho >= rho_max
 }
 
+/// The dual active-set method's solution of `q` (without slacks) from `start`, kept only if
+/// it solves the subproblem with slacks too: multipliers [`within`] the penalty `q.rho`.
+pub(super) fn warm_start(
+    qp: &mut ElasticQp,
+    q: &QpData,
+    start: &QpSolution,
+    interior: bool,
+    rho_max: f64,
+) -> Option<QpSolution> {
+    qp.dual_active_set(q, start, interior)
+        .filter(|w| within(w, q.rho, rho_max))
+}
+
 impl Shortcuts {
     pub(super) fn new(n: usize) -> Self {
         Shortcuts {
@@ -110,9 +123,7 @@ impl Shortcuts {
             return None;
         }
         if warm_ok && self.consistent && self.warm.wait == 0 {
-            let w = qp
-                .dual_active_set(face, &self.start(lambda), self.interior)
-                .filter(|w| within(w, rho, rho_max));
+            let w = warm_start(qp, face, &self.start(lambda), self.interior, rho_max);
             self.warm.outcome(w.is_some());
             if let Some(w) = w {
                 return Some((w, true));
