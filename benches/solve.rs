@@ -6,6 +6,9 @@
 //!   time budget (`PREDYN_BENCH_BUDGET` seconds, default 20), is reported and skipped.
 //! * `derivatives/NAME/hs-N`: one `eval_derivatives` (values, gradient, Jacobian, element
 //!   Hessians) at the initial guess, at N = 50 and N = 400.
+//! * `sequence/lifting/...`: mesh sequencing, end to end through `run::solve` (transcription,
+//!   solve, collection): HS N = 200 started from the N = 50 solution (`hs-200-from-50`), and
+//!   the whole sequence N = 50 then 200 (`hs-50-then-200`).
 //! * `kkt/...`: Clarabel's KKT solver, QDLDL against faer: the first elastic QP of the largest
 //!   problem solved directly, and whole solves with `SqpSettings::faer_kkt`.
 //!
@@ -17,6 +20,7 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use predyn::nlp::{Derivatives, Nlp};
 use predyn::problems;
 use predyn::qp::{ElasticQp, QpData};
+use predyn::run::{self, SolveOptions};
 use predyn::sqp::{self, IterationLog, Observer, SqpResult, SqpSettings};
 use predyn::{Method, Problem, Transcription};
 use std::hint::black_box;
@@ -315,5 +319,44 @@ fn bench_kkt(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench_derivatives, bench_solve, bench_kkt);
+fn bench_sequence(c: &mut Criterion) {
+    let mut g = c.benchmark_group("sequence");
+    g.sample_size(10)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_millis(200))
+        .measurement_time(Duration::from_secs(10));
+    let lifting = problems::lifting::Lifting::new(Default::default());
+    let options = |intervals, coarse, guess| SolveOptions {
+        method: Method::HermiteSimpson,
+        intervals,
+        settings: settings(false),
+        params: None,
+        variant: None,
+        coarse,
+        guess,
+    };
+    let coarse = run::solve(&lifting, &options(50, Vec::new(), None))
+        .expect("lifting runs")
+        .solution;
+    g.bench_function(BenchmarkId::new("lifting", "hs-200-from-50"), |b| {
+        b.iter(|| {
+            black_box(run::solve(
+                &lifting,
+                &options(200, Vec::new(), Some(coarse.clone())),
+            ))
+        })
+    });
+    g.bench_function(BenchmarkId::new("lifting", "hs-50-then-200"), |b| {
+        b.iter(|| black_box(run::solve(&lifting, &options(200, vec![50], None))))
+    });
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    bench_derivatives,
+    bench_solve,
+    bench_sequence,
+    bench_kkt
+);
 criterion_main!(benches);

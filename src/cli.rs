@@ -34,9 +34,14 @@ pub enum Command {
         /// Collocation method: hs (Hermite–Simpson) or trap (trapezoidal).
         #[arg(long)]
         method: Option<String>,
-        /// Number of mesh intervals.
-        #[arg(long, short = 'n')]
-        intervals: Option<usize>,
+        /// Number of mesh intervals; a list such as 50,200 solves on each mesh in turn, each
+        /// from the last one's solution (mesh sequencing), and writes the last.
+        #[arg(long, short = 'n', value_delimiter = ',')]
+        intervals: Vec<usize>,
+        /// Start from this solution of the same problem (a solution.json, or the directory
+        /// `predyn solve` wrote it to) instead of the problem's guess; any mesh and method.
+        #[arg(long)]
+        guess: Option<PathBuf>,
         /// Output directory (default out/NAME; out/NAME-VARIANT for a variant other than the
         /// problem's default).
         #[arg(long)]
@@ -118,6 +123,7 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
             name,
             method,
             intervals,
+            guess,
             out,
             params,
             variant,
@@ -132,7 +138,7 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
             if !variants.is_empty() {
                 let v = problems::check_variant(&name, variants, variant.as_deref())?;
                 let meshless = variants.iter().any(|d| d.name == v && !d.mesh);
-                if meshless && (method.is_some() || intervals.is_some()) {
+                if meshless && (method.is_some() || !intervals.is_empty()) {
                     return Err(RunError::Option(format!(
                         "--method and --intervals do not apply to variant '{v}' of '{name}': it is not transcribed by collocation on a mesh"
                     )));
@@ -142,12 +148,18 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
                 Some(m) => m.parse::<Method>().map_err(RunError::Option)?,
                 None => entry.method,
             };
-            let intervals = intervals.unwrap_or(entry.intervals);
-            if intervals == 0 || intervals > MAX_INTERVALS {
+            let mut meshes = if intervals.is_empty() {
+                vec![entry.intervals]
+            } else {
+                intervals
+            };
+            if let Some(&bad) = meshes.iter().find(|&&n| n == 0 || n > MAX_INTERVALS) {
                 return Err(RunError::Option(format!(
-                    "--intervals must be between 1 and {MAX_INTERVALS}, got {intervals}"
+                    "--intervals must be between 1 and {MAX_INTERVALS}, got {bad}"
                 )));
             }
+            let intervals = meshes.pop().expect("at least one mesh");
+            let guess = guess.map(|p| Solution::read(&p)).transpose()?;
             if !(tol > 0.0 && tol < 1.0) {
                 return Err(RunError::Option(format!(
                     "--tol must be in (0, 1), got {tol}"
@@ -190,6 +202,8 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
                 settings,
                 params,
                 variant,
+                coarse: meshes,
+                guess,
             };
             let run = (entry.run)(&opts)?;
             run::write(&run, &dir)?;

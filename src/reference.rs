@@ -119,6 +119,8 @@ pub fn solve(problem: &str, method: Method, intervals: usize) -> Result<Solution
         },
         params: None,
         variant: None,
+        coarse: Vec::new(),
+        guess: None,
     };
     Ok((entry.run)(&opts)?.solution)
 }

@@ -21,6 +21,12 @@ pub struct SolveOptions {
     pub params: Option<PathBuf>,
     /// A named alternative formulation offered by the problem.
     pub variant: Option<String>,
+    /// Meshes (numbers of intervals) solved before `intervals`, in order, each solve starting
+    /// from the last one's solution (mesh sequencing). Empty: `intervals` only.
+    pub coarse: Vec<usize>,
+    /// A solution of the same problem that the first solve starts from instead of the
+    /// problem's guess.
+    pub guess: Option<Solution>,
 }
 
 /// What a solve produced.
@@ -131,14 +137,63 @@ pub fn no_params_or_variant(name: &str, opts: &SolveOptions) -> Result<(), RunEr
 /// [`Transcription::check_guess`]): an ill-defined problem is a [`RunError::Definition`]
 /// before any solve; a guess outside the bounds is clipped, with a warning printed (unless
 /// quiet) and kept in [`Solution::warnings`].
+///
+/// With [`SolveOptions::coarse`] meshes, each is solved in turn and the next starts from its
+/// solution, even a failed one (its best iterate); the solution returned is the last mesh's,
+/// with the others in [`Solution::stages`]. With [`SolveOptions::guess`], the first solve
+/// starts from it.
 pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
-    let (tr, warnings) = checked(problem, || {
-        let tr = Transcription::try_new(problem, opts.method, opts.intervals)?;
-        let warnings = tr.check_guess()?;
-        Ok((tr, warnings))
-    })?;
-    let result = solve_nlp(&tr, &warnings, opts);
-    finish(Solution::new(&tr, &result), warnings)
+    let meshes: Vec<usize> = opts
+        .coarse
+        .iter()
+        .copied()
+        .chain([opts.intervals])
+        .collect();
+    let mut start = opts.guess.clone();
+    let mut stages = Vec::new();
+    for (k, &n) in meshes.iter().enumerate() {
+        let (tr, warnings) = checked(problem, || {
+            let mut tr = Transcription::try_new(problem, opts.method, n)?;
+            if let Some(s) = &start {
+                tr = tr.starting_from(s)?;
+            }
+            let mut warnings = tr.check_guess()?;
+            // A solution within its bounds, interpolated, overshoots them only by the
+            // interpolation's error: its clipping is no news.
+            if start.is_some() {
+                warnings.clear();
+            }
+            Ok((tr, warnings))
+        })?;
+        if meshes.len() > 1 && opts.settings.verbose {
+            eprintln!(
+                "mesh {} of {}: {} with {n} intervals{}",
+                k + 1,
+                meshes.len(),
+                opts.method.short(),
+                if start.is_some() {
+                    " from the last solution"
+                } else {
+                    ""
+                }
+            );
+        }
+        // From a solution, zero multipliers would make the first subproblems all but linear
+        // (a minimum-time objective: steps to the step box, away from the optimum).
+        let settings = SqpSettings {
+            least_squares_multipliers: opts.settings.least_squares_multipliers || start.is_some(),
+            ..opts.settings.clone()
+        };
+        let result = solve_nlp(&tr, &warnings, &settings);
+        let mut solution = Solution::new(&tr, &result);
+        if k + 1 == meshes.len() {
+            solution.stages = stages;
+            return finish(solution, warnings);
+        }
+        stages.push(crate::solution::Stage::of(&solution));
+        start = Some(solution);
+    }
+    unreachable!("the mesh list ends with `intervals`")
 }
 
 /// Transcribes `problem` with B-spline positions on `mesh`
@@ -149,12 +204,18 @@ pub fn solve_spline<P: SecondOrder>(
     mesh: &SplineMesh,
     opts: &SolveOptions,
 ) -> Result<Run, RunError> {
+    if opts.guess.is_some() || !opts.coarse.is_empty() {
+        return Err(RunError::Option(format!(
+            "a starting solution and mesh sequencing apply to collocation only, not to the B-spline transcription of '{}'",
+            problem.name()
+        )));
+    }
     let (tr, warnings) = checked(problem, || {
         let tr = SplineTranscription::try_new(problem, mesh.clone())?;
         let warnings = tr.check_guess()?;
         Ok((tr, warnings))
     })?;
-    let result = solve_nlp(&tr, &warnings, opts);
+    let result = solve_nlp(&tr, &warnings, &opts.settings);
     finish(tr.solution(&result), warnings)
 }
 
@@ -191,14 +252,14 @@ fn checked<P: Problem, T>(
 }
 
 /// Solves a transcribed problem, printing the guess's warnings first (unless quiet).
-fn solve_nlp(nlp: &dyn Nlp, warnings: &[String], opts: &SolveOptions) -> SqpResult {
+fn solve_nlp(nlp: &dyn Nlp, warnings: &[String], settings: &SqpSettings) -> SqpResult {
     let mut log = PrintLog {
-        quiet: !opts.settings.verbose,
+        quiet: !settings.verbose,
     };
     for w in warnings {
         log.warn(w);
     }
-    sqp::solve(nlp, &opts.settings, &mut log)
+    sqp::solve(nlp, settings, &mut log)
 }
 
 /// The run of a solution: its warnings and its trajectory figure.

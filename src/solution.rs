@@ -75,6 +75,34 @@ pub struct Solution {
     /// between the points (`time` is then the points where the problem was imposed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spline: Option<SplineTrajectory>,
+    /// The solves on coarser meshes this one started from, in order (mesh sequencing,
+    /// [`crate::run::SolveOptions::coarse`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub stages: Vec<Stage>,
+}
+
+/// One solve of a mesh sequence, before the last.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Stage {
+    pub method: Method,
+    pub intervals: usize,
+    pub status: SqpStatus,
+    pub objective: f64,
+    pub iterations: usize,
+    pub solve_seconds: f64,
+}
+
+impl Stage {
+    pub fn of(s: &Solution) -> Self {
+        Stage {
+            method: s.method,
+            intervals: s.intervals,
+            status: s.status,
+            objective: s.objective,
+            iterations: s.iterations,
+            solve_seconds: s.solve_seconds,
+        }
+    }
 }
 
 impl Solution {
@@ -166,6 +194,7 @@ impl Solution {
             warnings: Vec::new(),
             history: r.history.clone(),
             spline: None,
+            stages: Vec::new(),
         }
     }
 
@@ -336,6 +365,29 @@ impl Solution {
             self.kkt.dual,
             self.kkt.complementarity
         );
+        if !self.stages.is_empty() {
+            let mut total = self.solve_seconds;
+            let list: Vec<String> = self
+                .stages
+                .iter()
+                .map(|st| {
+                    total += st.solve_seconds;
+                    format!(
+                        "{} N = {} ({:?}, {} iterations, {:.3} s)",
+                        st.method.short(),
+                        st.intervals,
+                        st.status,
+                        st.iterations,
+                        st.solve_seconds
+                    )
+                })
+                .collect();
+            s.push_str(&format!(
+                "  started from the solution on {}: {:.3} s in all\n",
+                list.join(", then "),
+                total
+            ));
+        }
         if !self.message.is_empty() {
             s.push_str(&format!("  {}\n", self.message));
         }

@@ -21,8 +21,9 @@ use crate::Scalar;
 use crate::derivatives::{self, LocalFunction, LocalPattern};
 use crate::nlp::{Derivatives, EvalError, Nlp, Structure};
 use crate::problem::{
-    DefinitionError, Endpoints, Horizon, KINDS, Problem, Var, check_declarations,
+    DefinitionError, Endpoints, Guess, Horizon, KINDS, Problem, Var, check_declarations,
 };
+use crate::solution::Solution;
 use serde::{Deserialize, Serialize};
 
 pub mod spline;
@@ -188,6 +189,15 @@ pub struct Transcription<'a, P: Problem> {
     boundary_pattern: LocalPattern,
     contribs: Vec<Contrib>,
     structure: Structure,
+    /// What replaces the problem's guess ([`Transcription::starting_from`]).
+    start: Option<Start>,
+}
+
+/// A starting point in place of the problem's guess.
+struct Start {
+    guess: Guess,
+    tf: f64,
+    parameters: Vec<f64>,
 }
 
 impl<'a, P: Problem> Transcription<'a, P> {
@@ -379,6 +389,7 @@ impl<'a, P: Problem> Transcription<'a, P> {
                 hess_pairs: vec![],
             },
             contribs: Vec::new(),
+            start: None,
             structure: Structure {
                 jac: vec![],
                 elements: vec![],
@@ -694,17 +705,18 @@ impl<'a, P: Problem> Transcription<'a, P> {
     /// The guess at the collocation points as the problem gives it (missing entries 0, extra
     /// ones dropped: [`Transcription::check_guess`] reports both as errors).
     fn raw_initial_point(&self) -> Vec<f64> {
-        let guess = self.problem.guess();
         let (t0, tf) = (self.t0(), self.tf_guess_clipped());
         let mut x = Vec::with_capacity(self.n());
-        for j in 0..self.n_points() {
-            let (xs, us) = guess.at(self.time_of(j, tf), t0, tf);
-            x.extend(xs.iter().take(self.nx));
-            x.extend(std::iter::repeat_n(0.0, self.nx.saturating_sub(xs.len())));
-            x.extend(us.iter().take(self.nu));
-            x.extend(std::iter::repeat_n(0.0, self.nu.saturating_sub(us.len())));
-        }
-        let mut pg = self.problem.parameter_guess();
+        self.with_guess(|guess| {
+            for j in 0..self.n_points() {
+                let (xs, us) = guess.at(self.time_of(j, tf), t0, tf);
+                x.extend(xs.iter().take(self.nx));
+                x.extend(std::iter::repeat_n(0.0, self.nx.saturating_sub(xs.len())));
+                x.extend(us.iter().take(self.nu));
+                x.extend(std::iter::repeat_n(0.0, self.nu.saturating_sub(us.len())));
+            }
+        });
+        let mut pg = self.parameter_guess();
         pg.resize(self.np, 0.0);
         x.extend(pg);
         if self.free {
@@ -713,8 +725,82 @@ impl<'a, P: Problem> Transcription<'a, P> {
         x
     }
 
+    /// Starts the solve from `solution` (of the same problem, on any mesh or method) instead
+    /// of the problem's guess: its states and controls as its method interpolates them, its
+    /// parameters and final time. Solving on a coarse mesh first and then on the fine one
+    /// from its solution (mesh sequencing) takes fewer iterations on the fine mesh than its
+    /// guess would.
+    ///
+    /// An error if `solution` is of another problem, or declares other states, controls or
+    /// parameters.
+    pub fn starting_from(mut self, solution: &Solution) -> Result<Self, DefinitionError> {
+        let s = solution;
+        if s.problem != self.problem.name() {
+            return Err(DefinitionError(format!(
+                "the starting solution is of problem '{}', not '{}'",
+                s.problem,
+                self.problem.name()
+            )));
+        }
+        for (kind, got, vars) in [
+            ("states", &s.state_names, &self.states),
+            ("controls", &s.control_names, &self.controls),
+            ("parameters", &s.parameter_names, &self.parameters),
+        ] {
+            let want: Vec<&str> = vars.iter().map(|v| v.name.as_str()).collect();
+            if *got != want {
+                return Err(DefinitionError(format!(
+                    "the starting solution's {kind} are [{}], but the problem declares [{}]",
+                    got.join(", "),
+                    want.join(", ")
+                )));
+            }
+        }
+        let rows = [&s.states, &s.controls, &s.state_derivatives];
+        if s.time.len() < 2
+            || rows.iter().any(|r| r.len() != s.time.len())
+            || rows
+                .iter()
+                .zip([&self.states, &self.controls, &self.states])
+                .any(|(r, v)| r.iter().any(|row| row.len() != v.len()))
+        {
+            return Err(DefinitionError(format!(
+                "the starting solution has no trajectory to start from: {} time points, {} rows of states, {} of controls, {} of state derivatives, not all of the declared widths",
+                s.time.len(),
+                s.states.len(),
+                s.controls.len(),
+                s.state_derivatives.len()
+            )));
+        }
+        let s = s.clone();
+        self.start = Some(Start {
+            tf: s.final_time,
+            parameters: s.parameters.clone(),
+            guess: Guess::Function(Box::new(move |t| s.sample(t))),
+        });
+        Ok(self)
+    }
+
+    /// Calls `f` with the guess: the start's, or the problem's.
+    fn with_guess<R>(&self, f: impl FnOnce(&Guess) -> R) -> R {
+        match &self.start {
+            Some(s) => f(&s.guess),
+            None => f(&self.problem.guess()),
+        }
+    }
+
+    fn parameter_guess(&self) -> Vec<f64> {
+        match &self.start {
+            Some(s) => s.parameters.clone(),
+            None => self.problem.parameter_guess(),
+        }
+    }
+
     /// The final time of the guess, within its bounds.
     fn tf_guess_clipped(&self) -> f64 {
+        if let (Some(s), Horizon::FreeFinal { lower, upper, .. }) = (&self.start, &self.horizon) {
+            return s.tf.clamp(*lower, *upper);
+        }
         match self.horizon {
             Horizon::Fixed { tf, .. } => tf,
             Horizon::FreeFinal {
@@ -732,7 +818,6 @@ impl<'a, P: Problem> Transcription<'a, P> {
     /// quantity whose guess is outside its bounds by more than rounding (the guess is clipped
     /// to them).
     pub fn check_guess(&self) -> Result<Vec<String>, DefinitionError> {
-        let guess = self.problem.guess();
         let (t0, tf) = (self.t0(), self.tf_guess_clipped());
         let names = |vars: &[Var]| {
             if vars.is_empty() {
@@ -744,23 +829,26 @@ impl<'a, P: Problem> Transcription<'a, P> {
         let mut warnings = Vec::new();
         let (lo, hi) = self.variable_bounds();
         let raw = self.raw_initial_point();
-        for j in 0..self.n_points() {
-            let t = self.time_of(j, tf);
-            let (xs, us) = guess.at(t, t0, tf);
-            for (kind, got, vars) in [
-                ("states", xs.len(), &self.states),
-                ("controls", us.len(), &self.controls),
-            ] {
-                if got != vars.len() {
-                    return Err(DefinitionError(format!(
-                        "the guess returns {got} {kind} at t = {t:.6} but the problem declares {}{}",
-                        vars.len(),
-                        names(vars)
-                    )));
+        self.with_guess(|guess| {
+            for j in 0..self.n_points() {
+                let t = self.time_of(j, tf);
+                let (xs, us) = guess.at(t, t0, tf);
+                for (kind, got, vars) in [
+                    ("states", xs.len(), &self.states),
+                    ("controls", us.len(), &self.controls),
+                ] {
+                    if got != vars.len() {
+                        return Err(DefinitionError(format!(
+                            "the guess returns {got} {kind} at t = {t:.6} but the problem declares {}{}",
+                            vars.len(),
+                            names(vars)
+                        )));
+                    }
                 }
             }
-        }
-        let pg = self.problem.parameter_guess().len();
+            Ok(())
+        })?;
+        let pg = self.parameter_guess().len();
         if pg != self.np {
             return Err(DefinitionError(format!(
                 "parameter_guess returns {pg} values but the problem declares {} parameters{}",

@@ -120,6 +120,64 @@ fn a_solve_that_does_not_converge_exits_with_2_and_still_writes() {
     assert!(!s.message.is_empty());
 }
 
+/// `-n 10,40` solves on both meshes and writes the last; `--guess DIR` starts another solve
+/// (here of another method) from what it wrote; a start of another problem is an error.
+#[test]
+fn a_mesh_list_sequences_and_guess_starts_from_a_written_solution() {
+    let tmp = TempDir::new("sequence");
+    let (a, b, c) = (tmp.join("a"), tmp.join("b"), tmp.join("c"));
+    let (a, b, c) = (
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        c.to_str().unwrap(),
+    );
+    let o = predyn(&[
+        "solve",
+        "brachistochrone",
+        "-n",
+        "10,40",
+        "--quiet",
+        "--out",
+        a,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let out = stdout(&o);
+    assert!(out.contains("method = hs with 40 intervals"), "{out}");
+    assert!(
+        out.contains("started from the solution on hs N = 10 (Converged, "),
+        "{out}"
+    );
+    let s = Solution::read(Path::new(a)).unwrap();
+    assert_eq!((s.intervals, s.stages.len()), (40, 1));
+    let o = predyn(&[
+        "solve",
+        "brachistochrone",
+        "--guess",
+        a,
+        "--method",
+        "trap",
+        "-n",
+        "40",
+        "--quiet",
+        "--out",
+        b,
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    let t = Solution::read(Path::new(b)).unwrap();
+    assert_eq!(
+        (t.method.short(), t.intervals, t.stages.len()),
+        ("trap", 40, 0)
+    );
+    assert!((t.final_time - s.final_time).abs() < 1e-3);
+    let o = predyn(&["solve", "min_time", "--guess", a, "--quiet", "--out", c]);
+    assert_error(
+        &o,
+        "problem 'min_time': the starting solution is of problem 'brachistochrone', not 'min_time'",
+    );
+    let o = predyn(&["solve", "min_time", "-n", "10,0", "--quiet", "--out", c]);
+    assert_error(&o, "--intervals must be between 1 and 20000, got 0");
+}
+
 #[test]
 fn show_rejects_missing_truncated_and_garbled_solutions() {
     let tmp = TempDir::new("show");

@@ -1,12 +1,12 @@
 //! The lifting problem: its parameter file, its warm start, the spec's pass conditions for
-//! the solved lift (HS, N = 50), a snapshot of it, and the objective's mesh convergence
-//! (N = 25, 50, 100) against the independent values.
+//! the solved lift (HS, N = 50, and N = 200 started from it), a snapshot of it, and the
+//! objective's mesh convergence (N = 25, 50, 100) against the independent values.
 
 mod common;
 
 use common::{degrees, mm};
 use predyn::problems::lifting::{Lifting, LiftingParams, WRIST, report};
-use predyn::run::{self, RunError, read_params};
+use predyn::run::{self, RunError, SolveOptions, read_params};
 use predyn::solution::Solution;
 use predyn::sqp::SqpStatus;
 use predyn::{Method, Problem};
@@ -131,6 +131,43 @@ fn solved() -> &'static (Lifting, Solution) {
 #[test]
 fn solved_lift_meets_the_spec() {
     let (lift, sol) = solved();
+    assert_meets_spec(lift, sol);
+    // The same optimum as the independent implementation (to 2e-5 relative: see the
+    // mesh-convergence test for what is known of the difference).
+    let (_, reference) = REFERENCE[0];
+    let rel = (sol.objective - reference).abs() / reference;
+    assert!(
+        rel < 2e-5,
+        "J = {} vs {reference}: {rel:.1e}",
+        sol.objective
+    );
+}
+
+/// Hermite–Simpson N = 200 started from the N = 50 solution (mesh sequencing) meets the spec
+/// too, in a handful of iterations (from the spec's guess it takes over a hundred), and its
+/// objective continues the mesh convergence of the independent values at N = 50 and 100.
+#[test]
+fn n_200_from_the_n_50_solution_meets_the_spec() {
+    let (lift, coarse) = solved();
+    let opts = SolveOptions {
+        guess: Some(coarse.clone()),
+        ..common::quiet_options(Method::HermiteSimpson, 200)
+    };
+    let sol = run::solve(lift, &opts)
+        .expect("the lifting problem runs")
+        .solution;
+    assert_eq!(sol.intervals, 200);
+    assert_meets_spec(lift, &sol);
+    assert!(sol.iterations <= 20, "{} iterations", sol.iterations);
+    let (j50, j100) = (REFERENCE[0].1, REFERENCE[1].1);
+    assert!(
+        (sol.objective - j100).abs() < 0.1 * (j100 - j50).abs(),
+        "J(200) = {} against J(50) = {j50}, J(100) = {j100}",
+        sol.objective
+    );
+}
+
+fn assert_meets_spec(lift: &Lifting, sol: &Solution) {
     let b = report::balance(lift, sol, 601);
     let text = report::summary_text(&b, &lift.params);
     let p = &lift.params;
@@ -149,15 +186,6 @@ fn solved_lift_meets_the_spec() {
     assert!(b.torque_bound_violation <= 1e-9, "{text}");
     // "Perfectly balanced, then least normalised effort": the ankle term is all but zero.
     assert!(b.ankle_term < 1e-6, "{text}");
-    // The same optimum as the independent implementation (to 2e-5 relative: see the
-    // mesh-convergence test for what is known of the difference).
-    let (_, reference) = REFERENCE[0];
-    let rel = (sol.objective - reference).abs() / reference;
-    assert!(
-        rel < 2e-5,
-        "J = {} vs {reference}: {rel:.1e}",
-        sol.objective
-    );
 }
 
 /// The rounded result of the default problem: status, objective, verdicts, balance ranges,

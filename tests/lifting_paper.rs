@@ -32,6 +32,8 @@ fn options() -> SolveOptions {
         },
         params: None,
         variant: Some(paper::NAME.into()),
+        coarse: Vec::new(),
+        guess: None,
     }
 }
 

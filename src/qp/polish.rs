@@ -178,6 +178,70 @@ impl ElasticQp {
         None
     }
 
+    /// Least-squares multipliers at the point of `q`: the `λ`, `z` that minimise
+    /// `‖g + Jᵀλ + z‖` over the equality rows, the rows within `tol` of a bound and the
+    /// bounds within `tol` of zero (from the KKT system of that face with H = I), those of
+    /// inequalities of the wrong sign then set to zero. `q.h` and `q.delta` are not used.
+    /// `None` if the system cannot be solved.
+    pub fn least_squares_multipliers(
+        &mut self,
+        q: &QpData,
+        tol: f64,
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        let (n, m) = (self.n, self.m);
+        let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= tol * b.abs().max(1.0);
+        let mut active = Vec::new();
+        for i in 0..m {
+            let side = if q.cl[i] == q.cu[i] {
+                Side::Equal
+            } else if near(q.c[i], q.cu[i]) {
+                Side::Upper
+            } else if near(q.c[i], q.cl[i]) {
+                Side::Lower
+            } else {
+                continue;
+            };
+            // Targets at the constraint's value: the system then asks nothing of d but to
+            // keep the face, and its multipliers are the least-squares ones.
+            active.push(Active {
+                index: i,
+                target: q.c[i],
+                side,
+            });
+        }
+        for j in 0..n {
+            let side = if near(0.0, q.ub[j]) {
+                Side::Upper
+            } else if near(0.0, q.lb[j]) {
+                Side::Lower
+            } else {
+                continue;
+            };
+            active.push(Active {
+                index: m + j,
+                target: 0.0,
+                side,
+            });
+        }
+        let zeros = vec![0.0; q.h.len()];
+        let unit = QpData {
+            h: &zeros,
+            delta: 1.0,
+            ..*q
+        };
+        let (_, mut lambda, mut z) = self.face_solution(&unit, &active, false)?;
+        for a in &active {
+            if oriented(a, m, &lambda, &z) < 0.0 {
+                if a.index < m {
+                    lambda[a.index] = 0.0;
+                } else {
+                    z[a.index - m] = 0.0;
+                }
+            }
+        }
+        Some((lambda, z))
+    }
+
     /// From `sol`, a KKT point of another subproblem with the same constraints (the clamped
     /// one), the minimiser of `q` on `sol`'s face and on the constraints that block the way
     /// to it: a primal active-set method that adds each blocking constraint (by the ratio
@@ -978,6 +1042,45 @@ mod tests {
             rho: 100.0,
             delta: 0.0,
             tol: 1e-6,
+        }
+    }
+
+    #[test]
+    fn least_squares_multipliers_fit_the_gradient_on_the_active_face() {
+        // Rows: d0 + d1 + d2 = 0, d0 − d1 ≤ 1 (at its bound), d2 ≤ 5 (inactive); d2 ≥ 0 at
+        // its bound. The fit of g + Jᵀλ + z = 0: λ0 = −1.5 and λ1 = 0.5 from the first two
+        // components, z2 = −g2 − λ0. With g2 = 5 the bound's multiplier is of the right sign
+        // (−3.5 on a lower bound); with g2 = −5 it would be 6.5 and is set to zero.
+        let jac = [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (2, 2)];
+        let mut qp = ElasticQp::new(
+            3,
+            3,
+            &[(0, 0), (1, 1), (2, 2)],
+            &jac,
+            &[0.0, f64::NEG_INFINITY, f64::NEG_INFINITY],
+            &[0.0, 1.0, 5.0],
+        );
+        for (g2, z2) in [(5.0, -3.5), (-5.0, 0.0)] {
+            let g = [1.0, 2.0, g2];
+            let q = data(
+                &[0.0; 3],
+                &g,
+                &[1.0, 1.0, 1.0, 1.0, -1.0, 1.0],
+                &[0.0, 1.0, 2.0],
+                &[0.0, f64::NEG_INFINITY, f64::NEG_INFINITY],
+                &[0.0, 1.0, 5.0],
+                &[-1.0, -1.0, 0.0],
+                &[1.0, 1.0, 1.0],
+            );
+            let (lambda, z) = qp.least_squares_multipliers(&q, 1e-9).unwrap();
+            let expected = ([-1.5, 0.5, 0.0], [0.0, 0.0, z2]);
+            for (got, want) in lambda
+                .iter()
+                .zip(&expected.0)
+                .chain(z.iter().zip(&expected.1))
+            {
+                assert!((got - want).abs() < 1e-10, "{lambda:?} {z:?}");
+            }
         }
     }
 

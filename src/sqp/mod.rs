@@ -155,6 +155,12 @@ const STALL_VIOLATION: f64 = 1e-2;
 /// Largest shift δ (scaled) that may make the exact Hessian positive definite on a
 /// subproblem's face; beyond it, the step of the clamped Hessian stands.
 const FACE_MAX_SHIFT: f64 = 1e-2;
+/// Least-squares initial multipliers larger than this (scaled) are not used (IPOPT's
+/// `constr_mult_init_max`).
+pub const MAX_INITIAL_MULTIPLIER: f64 = 1e3;
+/// Constraints and bounds this close (relative, scaled) to a bound count as active for the
+/// least-squares multipliers.
+const NEAR_BOUND: f64 = 1e-6;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
 
@@ -257,6 +263,37 @@ impl<'a> Sqp<'a> {
         self.qp
             .polish(&shifted.data(rho, prox), &w)
             .filter(|w| shortcut::within(w, rho, self.set.rho_max))
+    }
+
+    /// Least-squares multipliers at `p` (the QP module's, on the face of the constraints
+    /// and bounds within [`NEAR_BOUND`] of a bound); `None` where one exceeds
+    /// [`MAX_INITIAL_MULTIPLIER`], which says the constraints are nearly dependent there.
+    fn least_squares_multipliers(
+        &mut self,
+        p: &Point,
+        (xl, xu, cl, cu): &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
+    ) -> Option<(Vec<f64>, Vec<f64>)> {
+        let g = self.scaled_grad(p);
+        let jv = self.scaled_jac(p);
+        let lb: Vec<f64> = (0..self.n).map(|j| xl[j] - p.xs[j]).collect();
+        let ub: Vec<f64> = (0..self.n).map(|j| xu[j] - p.xs[j]).collect();
+        let h = vec![0.0; self.convex.entries.len()];
+        let q = QpData {
+            h: &h,
+            g: &g,
+            j: &jv,
+            c: &p.c,
+            cl,
+            cu,
+            lb: &lb,
+            ub: &ub,
+            rho: self.set.rho_init,
+            delta: 0.0,
+            tol: self.set.tol,
+        };
+        let (lam, z) = self.qp.least_squares_multipliers(&q, NEAR_BOUND)?;
+        let ymax = lam.iter().chain(&z).fold(0.0_f64, |a, v| a.max(v.abs()));
+        (ymax <= MAX_INITIAL_MULTIPLIER).then_some((lam, z))
     }
 
     fn new(nlp: &'a dyn Nlp, set: &'a SqpSettings) -> Self {
@@ -512,6 +549,15 @@ impl<'a> Sqp<'a> {
             Ok(p) => p,
             Err(e) => return self.fail_at_start(x0, e),
         };
+        if self.set.least_squares_multipliers
+            && let Some((l, zl)) = self.least_squares_multipliers(&p, &bounds)
+        {
+            (lam, z) = (l, zl);
+            p = match self.eval_point(p.xs.clone(), &lam) {
+                Ok(p) => p,
+                Err(e) => return self.fail_at_start(x0, e),
+            };
+        }
         let mut rho = self.set.rho_init;
         let mut filter = Filter::new(self.theta(&p.c, &bounds.2, &bounds.3));
         let mut delta: f64 = 0.0;

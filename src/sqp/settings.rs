@@ -32,6 +32,11 @@ pub struct SqpSettings {
     pub min_curvature: f64,
     /// Use faer instead of QDLDL in Clarabel's linear algebra.
     pub faer_kkt: bool,
+    /// Start from least-squares multipliers at the initial point (IPOPT's default) instead
+    /// of zero, unless one exceeds [`super::MAX_INITIAL_MULTIPLIER`] (scaled). Off by default
+    /// only for the path it changes: on Goddard's singular arc it ends at the iteration
+    /// limit. Starts from a solution ([`crate::run::SolveOptions::guess`]) turn it on.
+    pub least_squares_multipliers: bool,
     /// Print the iteration log.
     pub verbose: bool,
 }
@@ -52,6 +57,7 @@ impl Default for SqpSettings {
             max_gradient: 100.0,
             min_curvature: 0.0,
             faer_kkt: false,
+            least_squares_multipliers: false,
             verbose: true,
         }
     }

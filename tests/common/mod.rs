@@ -77,6 +77,8 @@ pub fn quiet_options(method: Method, intervals: usize) -> SolveOptions {
         settings: quiet(),
         params: None,
         variant: None,
+        coarse: Vec::new(),
+        guess: None,
     }
 }
 

@@ -1,0 +1,164 @@
+//! Starting a solve from a solution (`SolveOptions::guess`, `predyn solve --guess`) and mesh
+//! sequencing (`SolveOptions::coarse`, `predyn solve -n 10,80`). The command line's side is
+//! in `tests/cli.rs`.
+
+mod common;
+
+use common::quiet_options;
+use predyn::Method;
+use predyn::problems::brachistochrone::Brachistochrone;
+use predyn::problems::min_time::MinTime;
+use predyn::run::{self, RunError, SolveOptions};
+use predyn::solution::Solution;
+use predyn::sqp::SqpStatus;
+
+/// The analytic minimum time of the brachistochrone (a cycloid; `src/reference.rs`).
+const CYCLOID_T: f64 = 1.801603122453;
+
+fn brachistochrone(opts: SolveOptions) -> Solution {
+    run::solve(&Brachistochrone, &opts)
+        .expect("the brachistochrone runs")
+        .solution
+}
+
+/// Largest difference between two solutions' states at their (common) points.
+fn state_difference(a: &Solution, b: &Solution) -> f64 {
+    assert_eq!(a.time.len(), b.time.len());
+    a.states
+        .iter()
+        .zip(&b.states)
+        .flat_map(|(x, y)| x.iter().zip(y).map(|(p, q)| (p - q).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// A free-final-time problem solved on 10 intervals and then on 80 from that solution ends at
+/// the optimum of a solve on 80 from the guess, the analytic one to the mesh's accuracy, in
+/// well under half the iterations on the fine mesh.
+#[test]
+fn a_coarse_solution_starts_the_fine_mesh_near_its_optimum() {
+    let cold = brachistochrone(quiet_options(Method::HermiteSimpson, 80));
+    let seq = brachistochrone(SolveOptions {
+        coarse: vec![10],
+        ..quiet_options(Method::HermiteSimpson, 80)
+    });
+    assert_eq!(cold.status, SqpStatus::Converged);
+    assert_eq!(seq.status, SqpStatus::Converged);
+    assert_eq!((seq.intervals, seq.stages.len()), (80, 1));
+    let stage = &seq.stages[0];
+    assert_eq!((stage.intervals, stage.status), (10, SqpStatus::Converged));
+    assert!(
+        (seq.objective - cold.objective).abs() <= 1e-9,
+        "{} vs {}",
+        seq.objective,
+        cold.objective
+    );
+    assert!(
+        (seq.final_time - CYCLOID_T).abs() < 1e-7,
+        "{}",
+        seq.final_time
+    );
+    assert!(state_difference(&seq, &cold) < 1e-6);
+    assert!(
+        2 * seq.iterations < cold.iterations,
+        "{} iterations from the coarse solution, {} from the guess",
+        seq.iterations,
+        cold.iterations
+    );
+    assert!(seq.summary().contains(&format!(
+        "started from the solution on hs N = 10 (Converged, {} iterations",
+        stage.iterations
+    )));
+}
+
+/// A solution of another method and mesh is a start too: trapezoidal N = 20 for
+/// Hermite–Simpson N = 40, and an optimal solution restarts in a few iterations.
+#[test]
+fn any_method_and_mesh_can_start_a_solve_and_an_optimum_restarts_at_once() {
+    let trap = brachistochrone(quiet_options(Method::Trapezoidal, 20));
+    let cold = brachistochrone(quiet_options(Method::HermiteSimpson, 40));
+    let from_trap = brachistochrone(SolveOptions {
+        guess: Some(trap.clone()),
+        ..quiet_options(Method::HermiteSimpson, 40)
+    });
+    assert_eq!(from_trap.status, SqpStatus::Converged);
+    assert!((from_trap.objective - cold.objective).abs() <= 1e-9);
+    assert!(from_trap.stages.is_empty(), "a guess is not a stage");
+    let again = brachistochrone(SolveOptions {
+        guess: Some(cold.clone()),
+        ..quiet_options(Method::HermiteSimpson, 40)
+    });
+    assert_eq!(again.status, SqpStatus::Converged);
+    assert!(
+        (again.objective - cold.objective).abs() <= 1e-9,
+        "{} vs {}, {} iterations",
+        again.objective,
+        cold.objective,
+        again.iterations
+    );
+    assert!(state_difference(&again, &cold) < 1e-8);
+    assert!(again.iterations <= 3, "{} iterations", again.iterations);
+}
+
+/// A start that does not fit the problem is an error naming what differs, before any solve.
+#[test]
+fn a_start_of_another_problem_or_other_variables_is_an_error() {
+    let other = run::solve(&MinTime, &quiet_options(Method::HermiteSimpson, 10))
+        .unwrap()
+        .solution;
+    let message = |guess: Solution| -> String {
+        match run::solve(
+            &Brachistochrone,
+            &SolveOptions {
+                guess: Some(guess),
+                ..quiet_options(Method::HermiteSimpson, 10)
+            },
+        ) {
+            Err(e @ RunError::Definition { .. }) => e.to_string(),
+            Err(e) => panic!("another error: {e}"),
+            Ok(r) => panic!("solved: {:?}", r.solution.status),
+        }
+    };
+    assert_eq!(
+        message(other.clone()),
+        "problem 'brachistochrone': the starting solution is of problem 'min_time', not 'brachistochrone'"
+    );
+    let own = brachistochrone(quiet_options(Method::HermiteSimpson, 10));
+    let mut renamed = own.clone();
+    renamed.state_names[1] = "height".into();
+    assert_eq!(
+        message(renamed),
+        "problem 'brachistochrone': the starting solution's states are [x, height, v], but the problem declares [x, y, v]"
+    );
+    let mut empty = own;
+    empty.states.clear();
+    assert!(message(empty).contains("has no trajectory to start from"));
+}
+
+/// The B-spline transcription (lifting's paper variant) has no collocation mesh to start on.
+#[test]
+fn the_spline_transcription_refuses_a_start() {
+    let lifting = predyn::problems::find("lifting").unwrap();
+    let own = brachistochrone(quiet_options(Method::HermiteSimpson, 10));
+    for opts in [
+        SolveOptions {
+            guess: Some(own),
+            ..quiet_options(Method::HermiteSimpson, 10)
+        },
+        SolveOptions {
+            coarse: vec![5],
+            ..quiet_options(Method::HermiteSimpson, 10)
+        },
+    ] {
+        let opts = SolveOptions {
+            variant: Some("paper".into()),
+            ..opts
+        };
+        match (lifting.run)(&opts) {
+            Err(e) => assert_eq!(
+                e.to_string(),
+                "a starting solution and mesh sequencing apply to collocation only, not to the B-spline transcription of 'lifting'"
+            ),
+            Ok(_) => panic!("solved"),
+        }
+    }
+}
