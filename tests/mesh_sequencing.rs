@@ -70,8 +70,9 @@ fn a_coarse_solution_starts_the_fine_mesh_near_its_optimum() {
     )));
 }
 
-/// A solution of another method and mesh is a start too: trapezoidal N = 20 for
-/// Hermite–Simpson N = 40, and an optimal solution restarts in a few iterations.
+/// A solution of another method and mesh is a start too (trapezoidal N = 20 for
+/// Hermite–Simpson N = 40, and Hermite–Simpson N = 40 for trapezoidal N = 40), and an optimal
+/// solution restarts in a few iterations.
 #[test]
 fn any_method_and_mesh_can_start_a_solve_and_an_optimum_restarts_at_once() {
     let trap = brachistochrone(quiet_options(Method::Trapezoidal, 20));
@@ -97,6 +98,18 @@ fn any_method_and_mesh_can_start_a_solve_and_an_optimum_restarts_at_once() {
     );
     assert!(state_difference(&again, &cold) < 1e-8);
     assert!(again.iterations <= 3, "{} iterations", again.iterations);
+    // The other way, Hermite–Simpson N = 40 for trapezoidal N = 40: the objective (the final
+    // time) has no curvature, and from zero multipliers the first subproblems were linear
+    // programs whose steps ran to the step box; the solve ended `Infeasible`. From the
+    // least-squares multipliers it converges at once.
+    let to_trap = brachistochrone(SolveOptions {
+        guess: Some(cold),
+        ..quiet_options(Method::Trapezoidal, 40)
+    });
+    let trap_cold = brachistochrone(quiet_options(Method::Trapezoidal, 40));
+    assert_eq!(to_trap.status, SqpStatus::Converged);
+    assert!((to_trap.objective - trap_cold.objective).abs() <= 1e-9);
+    assert!(to_trap.iterations <= 3, "{} iterations", to_trap.iterations);
 }
 
 /// A start that does not fit the problem is an error naming what differs, before any solve.

@@ -278,7 +278,7 @@ impl<'a> Sqp<'a> {
         let lb: Vec<f64> = (0..self.n).map(|j| xl[j] - p.xs[j]).collect();
         let ub: Vec<f64> = (0..self.n).map(|j| xu[j] - p.xs[j]).collect();
         let h = vec![0.0; self.convex.entries.len()];
-        let q = QpData {
+        let args = QpArgs {
             h: &h,
             g: &g,
             j: &jv,
@@ -287,10 +287,9 @@ impl<'a> Sqp<'a> {
             cu,
             lb: &lb,
             ub: &ub,
-            rho: self.set.rho_init,
-            delta: 0.0,
             tol: self.set.tol,
         };
+        let q = args.data(self.set.rho_init, 0.0);
         let (lam, z) = self.qp.least_squares_multipliers(&q, NEAR_BOUND)?;
         let ymax = lam.iter().chain(&z).fold(0.0_f64, |a, v| a.max(v.abs()));
         (ymax <= MAX_INITIAL_MULTIPLIER).then_some((lam, z))
