@@ -149,6 +149,8 @@ fn a_mesh_list_sequences_and_guess_starts_from_a_written_solution() {
     );
     let s = Solution::read(Path::new(a)).unwrap();
     assert_eq!((s.intervals, s.stages.len()), (40, 1));
+    let shown = predyn(&["show", a]);
+    assert_eq!(stdout(&shown), s.summary(), "the stages are read back");
     let o = predyn(&[
         "solve",
         "brachistochrone",
