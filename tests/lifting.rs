@@ -159,6 +159,7 @@ fn n_200_from_the_n_50_solution_meets_the_spec() {
     assert_eq!(sol.intervals, 200);
     assert_meets_spec(lift, &sol);
     assert!(sol.iterations <= 20, "{} iterations", sol.iterations);
+    insta::assert_snapshot!(rounded_summary(lift, &sol));
     let (j50, j100) = (REFERENCE[0].1, REFERENCE[1].1);
     assert!(
         (sol.objective - j100).abs() < 0.1 * (j100 - j50).abs(),
@@ -195,6 +196,10 @@ fn assert_meets_spec(lift: &Lifting, sol: &Solution) {
 #[test]
 fn default_variant_snapshot() {
     let (lift, sol) = solved();
+    insta::assert_snapshot!(rounded_summary(lift, sol));
+}
+
+fn rounded_summary(lift: &Lifting, sol: &Solution) -> String {
     let b = report::balance(lift, sol, 601);
     let mut text = format!(
         "{:?}, J = {:.5}, ankle term below 1e-6: {}\n",
@@ -220,7 +225,7 @@ fn default_variant_snapshot() {
             tau.join(", ")
         ));
     }
-    insta::assert_snapshot!(text);
+    text
 }
 
 /// Hermite–Simpson at N = 25, 50, 100 (spec §5: it converges towards J ≈ 0.5159 as N grows):
