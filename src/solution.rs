@@ -81,7 +81,7 @@ pub struct Solution {
     pub stages: Vec<Stage>,
 }
 
-/// One solve of a mesh sequence, before the last.
+/// One solve of a mesh sequence before the last: what its summary line says of it.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Stage {
     pub method: Method,
@@ -93,6 +93,7 @@ pub struct Stage {
 }
 
 impl Stage {
+    /// The stage that `s` was.
     pub fn of(s: &Solution) -> Self {
         Stage {
             method: s.method,
@@ -366,12 +367,12 @@ impl Solution {
             self.kkt.complementarity
         );
         if !self.stages.is_empty() {
-            let mut total = self.solve_seconds;
+            let total =
+                self.solve_seconds + self.stages.iter().map(|st| st.solve_seconds).sum::<f64>();
             let list: Vec<String> = self
                 .stages
                 .iter()
                 .map(|st| {
-                    total += st.solve_seconds;
                     format!(
                         "{} N = {} ({:?}, {} iterations, {:.3} s)",
                         st.method.short(),
@@ -383,7 +384,7 @@ impl Solution {
                 })
                 .collect();
             s.push_str(&format!(
-                "  started from the solution on {}: {:.3} s in all\n",
+                "  started from the solution on {}: {:.3} s of solves in all\n",
                 list.join(", then "),
                 total
             ));
