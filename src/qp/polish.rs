@@ -178,11 +178,12 @@ impl ElasticQp {
         None
     }
 
-    /// Least-squares multipliers at the point of `q`: the `λ`, `z` that minimise
-    /// `‖g + Jᵀλ + z‖` over the equality rows, the rows within `tol` of a bound and the
-    /// bounds within `tol` of zero (from the KKT system of that face with H = I), those of
-    /// inequalities of the wrong sign then set to zero. `q.h` and `q.delta` are not used.
-    /// `None` if the system cannot be solved.
+    /// Least-squares multipliers of the equality rows at the point of `q`: with those of the
+    /// rows within `tol` of a bound and of the bounds within `tol` of zero, the ones that
+    /// minimise `‖g + Jᵀλ + z‖` (from the KKT system of that face with H = I). The
+    /// inequalities' and bounds' own are returned as zero, as IPOPT initialises only the
+    /// equalities' this way: started too, they took Goddard's singular arc to the iteration
+    /// limit. `q.h` and `q.delta` are not used. `None` if the system cannot be solved.
     pub fn least_squares_multipliers(
         &mut self,
         q: &QpData,
@@ -229,17 +230,14 @@ impl ElasticQp {
             delta: 1.0,
             ..*q
         };
-        let (_, mut lambda, mut z) = self.face_solution(&unit, &active, false)?;
-        for a in &active {
-            if oriented(a, m, &lambda, &z) < 0.0 {
-                if a.index < m {
-                    lambda[a.index] = 0.0;
-                } else {
-                    z[a.index - m] = 0.0;
-                }
-            }
+        let (_, mut lambda, _) = self.face_solution(&unit, &active, false)?;
+        for a in active
+            .iter()
+            .filter(|a| a.index < m && a.side != Side::Equal)
+        {
+            lambda[a.index] = 0.0;
         }
-        Some((lambda, z))
+        Some((lambda, vec![0.0; n]))
     }
 
     /// From `sol`, a KKT point of another subproblem with the same constraints (the clamped
@@ -1047,40 +1045,29 @@ mod tests {
 
     #[test]
     fn least_squares_multipliers_fit_the_gradient_on_the_active_face() {
-        // Rows: d0 + d1 + d2 = 0, d0 − d1 ≤ 1 (at its bound), d2 ≤ 5 (inactive); d2 ≥ 0 at
-        // its bound. The fit of g + Jᵀλ + z = 0: λ0 = −1.5 and λ1 = 0.5 from the first two
-        // components, z2 = −g2 − λ0. With g2 = 5 the bound's multiplier is of the right sign
-        // (−3.5 on a lower bound); with g2 = −5 it would be 6.5 and is set to zero.
-        let jac = [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (2, 2)];
-        let mut qp = ElasticQp::new(
-            3,
-            3,
-            &[(0, 0), (1, 1), (2, 2)],
-            &jac,
-            &[0.0, f64::NEG_INFINITY, f64::NEG_INFINITY],
-            &[0.0, 1.0, 5.0],
-        );
-        for (g2, z2) in [(5.0, -3.5), (-5.0, 0.0)] {
-            let g = [1.0, 2.0, g2];
+        // Rows: d0 + d1 + d2 = 0, d0 ≤ 1, d2 ≤ 5 (inactive); d2 ≥ 0 at its bound, so that
+        // z2 takes the third component of g + Jᵀλ + z = 0. With the second row at its bound
+        // its multiplier takes the first component and λ0 = −g1 = −2; off its bound, λ0 fits
+        // the first two, −(g0 + g1)/2 = −1.5. Only the equality's multiplier is returned.
+        let jac = [(0, 0), (0, 1), (0, 2), (1, 0), (2, 2)];
+        let (cl, cu) = ([0.0, f64::NEG_INFINITY, f64::NEG_INFINITY], [0.0, 1.0, 5.0]);
+        let mut qp = ElasticQp::new(3, 3, &[(0, 0), (1, 1), (2, 2)], &jac, &cl, &cu);
+        for (c1, lambda0) in [(1.0, -2.0), (0.5, -1.5)] {
+            let c = [0.0, c1, 2.0];
             let q = data(
                 &[0.0; 3],
-                &g,
-                &[1.0, 1.0, 1.0, 1.0, -1.0, 1.0],
-                &[0.0, 1.0, 2.0],
-                &[0.0, f64::NEG_INFINITY, f64::NEG_INFINITY],
-                &[0.0, 1.0, 5.0],
+                &[1.0, 2.0, 5.0],
+                &[1.0; 5],
+                &c,
+                &cl,
+                &cu,
                 &[-1.0, -1.0, 0.0],
                 &[1.0, 1.0, 1.0],
             );
             let (lambda, z) = qp.least_squares_multipliers(&q, 1e-9).unwrap();
-            let expected = ([-1.5, 0.5, 0.0], [0.0, 0.0, z2]);
-            for (got, want) in lambda
-                .iter()
-                .zip(&expected.0)
-                .chain(z.iter().zip(&expected.1))
-            {
-                assert!((got - want).abs() < 1e-10, "{lambda:?} {z:?}");
-            }
+            assert!((lambda[0] - lambda0).abs() < 1e-10, "{lambda:?}");
+            assert_eq!((lambda[1], lambda[2]), (0.0, 0.0));
+            assert_eq!(z, vec![0.0; 3]);
         }
     }
 

@@ -265,8 +265,8 @@ impl<'a> Sqp<'a> {
             .filter(|w| shortcut::within(w, rho, self.set.rho_max))
     }
 
-    /// Least-squares multipliers at `p` (the QP module's, on the face of the constraints
-    /// and bounds within [`NEAR_BOUND`] of a bound); `None` where one exceeds
+    /// Least-squares multipliers of the equality rows at `p` (the QP module's, on the face of
+    /// the constraints and bounds within [`NEAR_BOUND`] of a bound); `None` where one exceeds
     /// [`MAX_INITIAL_MULTIPLIER`], which says the constraints are nearly dependent there.
     fn least_squares_multipliers(
         &mut self,

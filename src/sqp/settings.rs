@@ -32,10 +32,12 @@ pub struct SqpSettings {
     pub min_curvature: f64,
     /// Use faer instead of QDLDL in Clarabel's linear algebra.
     pub faer_kkt: bool,
-    /// Start from least-squares multipliers at the initial point (IPOPT's default) instead
-    /// of zero, unless one exceeds [`super::MAX_INITIAL_MULTIPLIER`] (scaled). Off by default
-    /// only for the path it changes: on Goddard's singular arc it ends at the iteration
-    /// limit. Starts from a solution ([`crate::run::SolveOptions::guess`]) turn it on.
+    /// Start the equality rows' multipliers at their least-squares values at the initial
+    /// point (IPOPT's default) instead of zero, unless one exceeds
+    /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled). Off by default because it helps some
+    /// solves and hurts others (the hang glider: trapezoidal N = 100 in 21 iterations instead
+    /// of 156, N = 400 in 172 instead of 44); starts from a solution
+    /// ([`crate::run::SolveOptions::guess`]) turn it on.
     pub least_squares_multipliers: bool,
     /// Print the iteration log.
     pub verbose: bool,
