@@ -25,7 +25,7 @@ pub struct SolveOptions {
     /// from the last one's solution (mesh sequencing). Empty: `intervals` only.
     pub coarse: Vec<usize>,
     /// A solution of the same problem that the first solve starts from instead of the
-    /// problem's guess.
+    /// problem's guess ([`Transcription::starting_from`]).
     pub guess: Option<Solution>,
 }
 
@@ -141,7 +141,9 @@ pub fn no_params_or_variant(name: &str, opts: &SolveOptions) -> Result<(), RunEr
 /// With [`SolveOptions::coarse`] meshes, each is solved in turn and the next starts from its
 /// solution, even a failed one (its best iterate); the solution returned is the last mesh's,
 /// with the others in [`Solution::stages`]. With [`SolveOptions::guess`], the first solve
-/// starts from it.
+/// starts from it. A solve started from a solution clips what its interpolation puts past a
+/// bound without a warning, and starts from least-squares multipliers
+/// ([`SqpSettings::least_squares_multipliers`]).
 pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
     let meshes: Vec<usize> = opts
         .coarse

@@ -181,14 +181,11 @@ impl ElasticQp {
     /// Least-squares multipliers of the equality rows at the point of `q`: with those of the
     /// rows within `tol` of a bound and of the bounds within `tol` of zero, the ones that
     /// minimise `‖g + Jᵀλ + z‖` (from the KKT system of that face with H = I). The
-    /// inequalities' and bounds' own are returned as zero, as IPOPT initialises only the
-    /// equalities' this way: started too, they took Goddard's singular arc to the iteration
-    /// limit. `q.h` and `q.delta` are not used. `None` if the system cannot be solved.
-    pub fn least_squares_multipliers(
-        &mut self,
-        q: &QpData,
-        tol: f64,
-    ) -> Option<(Vec<f64>, Vec<f64>)> {
+    /// inequalities' are returned as zero (and the bounds' are not returned), as IPOPT
+    /// initialises only the equalities' this way: started too, they took Goddard's singular
+    /// arc to the iteration limit. `q.h` and `q.delta` are not used. `None` if the system
+    /// cannot be solved.
+    pub fn least_squares_multipliers(&mut self, q: &QpData, tol: f64) -> Option<Vec<f64>> {
         let (n, m) = (self.n, self.m);
         let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= tol * b.abs().max(1.0);
         let mut active = Vec::new();
@@ -224,7 +221,7 @@ impl ElasticQp {
                 side,
             });
         }
-        let zeros = vec![0.0; q.h.len()];
+        let zeros = vec![0.0; self.hess.len()];
         let unit = QpData {
             h: &zeros,
             delta: 1.0,
@@ -237,7 +234,7 @@ impl ElasticQp {
         {
             lambda[a.index] = 0.0;
         }
-        Some((lambda, vec![0.0; n]))
+        Some(lambda)
     }
 
     /// From `sol`, a KKT point of another subproblem with the same constraints (the clamped
@@ -1064,10 +1061,9 @@ mod tests {
                 &[-1.0, -1.0, 0.0],
                 &[1.0, 1.0, 1.0],
             );
-            let (lambda, z) = qp.least_squares_multipliers(&q, 1e-9).unwrap();
+            let lambda = qp.least_squares_multipliers(&q, 1e-9).unwrap();
             assert!((lambda[0] - lambda0).abs() < 1e-10, "{lambda:?}");
             assert_eq!((lambda[1], lambda[2]), (0.0, 0.0));
-            assert_eq!(z, vec![0.0; 3]);
         }
     }
 

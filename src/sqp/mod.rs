@@ -266,20 +266,20 @@ impl<'a> Sqp<'a> {
     }
 
     /// Least-squares multipliers of the equality rows at `p` (the QP module's, on the face of
-    /// the constraints and bounds within [`NEAR_BOUND`] of a bound); `None` where one exceeds
-    /// [`MAX_INITIAL_MULTIPLIER`], which says the constraints are nearly dependent there.
+    /// the constraints and bounds within [`NEAR_BOUND`] of a bound; the other rows' are
+    /// zero); `None` where one exceeds [`MAX_INITIAL_MULTIPLIER`], which says the
+    /// constraints are nearly dependent there.
     fn least_squares_multipliers(
         &mut self,
         p: &Point,
         (xl, xu, cl, cu): &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
-    ) -> Option<(Vec<f64>, Vec<f64>)> {
+    ) -> Option<Vec<f64>> {
         let g = self.scaled_grad(p);
         let jv = self.scaled_jac(p);
         let lb: Vec<f64> = (0..self.n).map(|j| xl[j] - p.xs[j]).collect();
         let ub: Vec<f64> = (0..self.n).map(|j| xu[j] - p.xs[j]).collect();
-        let h = vec![0.0; self.convex.entries.len()];
         let args = QpArgs {
-            h: &h,
+            h: &[],
             g: &g,
             j: &jv,
             c: &p.c,
@@ -290,9 +290,9 @@ impl<'a> Sqp<'a> {
             tol: self.set.tol,
         };
         let q = args.data(self.set.rho_init, 0.0);
-        let (lam, z) = self.qp.least_squares_multipliers(&q, NEAR_BOUND)?;
-        let ymax = lam.iter().chain(&z).fold(0.0_f64, |a, v| a.max(v.abs()));
-        (ymax <= MAX_INITIAL_MULTIPLIER).then_some((lam, z))
+        let lam = self.qp.least_squares_multipliers(&q, NEAR_BOUND)?;
+        let ymax = lam.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        (ymax <= MAX_INITIAL_MULTIPLIER).then_some(lam)
     }
 
     fn new(nlp: &'a dyn Nlp, set: &'a SqpSettings) -> Self {
@@ -549,9 +549,9 @@ impl<'a> Sqp<'a> {
             Err(e) => return self.fail_at_start(x0, e),
         };
         if self.set.least_squares_multipliers
-            && let Some((l, zl)) = self.least_squares_multipliers(&p, &bounds)
+            && let Some(l) = self.least_squares_multipliers(&p, &bounds)
         {
-            (lam, z) = (l, zl);
+            lam = l;
             p = match self.eval_point(p.xs.clone(), &lam) {
                 Ok(p) => p,
                 Err(e) => return self.fail_at_start(x0, e),
