@@ -163,6 +163,9 @@ pub const MAX_INITIAL_MULTIPLIER: f64 = 1e3;
 const NEAR_BOUND: f64 = 1e-6;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
+/// The largest proximal term (scaled) of the other steps, which falls with the KKT error, and
+/// the least of the exact Hessian's warm start.
+const PROX_MAX: f64 = 1e-6;
 
 /// The best iterate so far, returned by a solve that fails.
 struct Best {
@@ -242,6 +245,12 @@ impl<'a> Sqp<'a> {
         (start, interior): (&QpSolution, bool),
         (rho, prox): (f64, f64),
     ) -> Option<QpSolution> {
+        // The dual active set can solve only faces on which this Hessian is positive definite.
+        // A δ that falls with the KKT error leaves the flat directions of an optimum such as
+        // lifting's nearly singular, and near it the steps along them ran into hundreds of the
+        // step box's bounds at once: at HS N = 200, 24 of the last 29 iterations went to
+        // Clarabel. The proximal-point passes remove δ again where the face's curvature allows.
+        let prox = prox.max(PROX_MAX);
         let w = shortcut::warm_start(
             &mut self.qp,
             &face.data(rho, prox),
@@ -682,7 +691,7 @@ impl<'a> Sqp<'a> {
                 if iter > 1 && kkt.dual <= self.set.tol && kkt.complementarity <= self.set.tol {
                     FEASIBILITY_PROX
                 } else {
-                    (1e-3 * kkt.max()).clamp(1e-10, 1e-6)
+                    (1e-3 * kkt.max()).clamp(1e-10, PROX_MAX)
                 };
             delta = delta.max(prox);
             let g_plain = gq.clone();
