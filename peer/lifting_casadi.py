@@ -81,9 +81,8 @@ def model():
     bodies.append((pts[2] + (LENGTH[2] + HEAD["com"]) * e(phi[2]), phi[2], HEAD["mass"], HEAD["inertia"]))
     # Generalised forces of the body's inertia and weight, Σ J_vᵀ m (a + g ŷ) + J_ωᵀ I α
     # (Kane's form of the Euler–Lagrange equations; the box a point mass at the wrist).
-    points = [(r, ang, m, inertia) for r, ang, m, inertia in bodies] + [(pts[5], None, BOX["mass"], 0.0)]
     tau = 0
-    for r, ang, m, inertia in points:
+    for r, ang, m, inertia in bodies + [(pts[5], None, BOX["mass"], 0.0)]:
         jv = ca.jacobian(r, q)
         acc = ca.jtimes(ca.mtimes(jv, qd), q, qd) + ca.mtimes(jv, qdd)
         tau += m * ca.mtimes(jv.T, acc + ca.vertcat(0, G))

@@ -64,7 +64,7 @@ type Iterate = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 impl ElasticQp {
     /// The solution of `q` (without slacks) by the dual active-set method, started on the
-    /// face that `start`'s multipliers hold active (those above [`START_FRACTION`] of the
+    /// face that `start`'s multipliers hold active (those above `START_FRACTION` of the
     /// largest when they are an `interior`-point answer's); `None` if it gives up.
     pub fn dual_active_set(
         &mut self,

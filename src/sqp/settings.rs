@@ -37,7 +37,8 @@ pub struct SqpSettings {
     /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled). Off by default because it helps some
     /// solves and hurts others (the hang glider: trapezoidal N = 100 in 21 iterations instead
     /// of 156, N = 400 in 172 instead of 44); starts from a solution
-    /// ([`crate::run::SolveOptions::guess`]) turn it on.
+    /// ([`crate::run::SolveOptions::guess`], and each mesh after the first of
+    /// [`crate::run::SolveOptions::coarse`]) turn it on.
     pub least_squares_multipliers: bool,
     /// Print the iteration log.
     pub verbose: bool,
