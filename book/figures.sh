@@ -8,7 +8,7 @@
 # (The captured logs contain wall times, so no test compares them.)
 #
 #   book/figures.sh             block_move, brachistochrone and the help texts (seconds)
-#   book/figures.sh --lifting   also the lifting figures and log (a solve of 1.5 to 4 minutes)
+#   book/figures.sh --lifting   also the lifting figures and log (a solve of 5 to 10 seconds)
 #                               and the paper variant's figures, summary and guesses (a minute)
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
