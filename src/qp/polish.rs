@@ -490,12 +490,13 @@ impl ElasticQp {
 /// Why an LU, although the matrix is symmetric: on lifting HS N = 50's faces faer's LDLᵀ
 /// (AMD, no pivoting) factorises in 1 ms and solves in 0.1 ms, against 6 ms and 0.35 ms, but
 /// no symmetric factorisation faer offers solves these faces. Their active rows range from 1
-/// to 440 in norm, with σ_min/σ_max of J_A near 5e-6 (4e-4 equilibrated), and one face in
-/// five is singular (22 zero singular values at one). Refined against the true matrix, the
-/// LDLᵀ with −1e-8 instead of −REG diverged on every face; with μ J_AᵀJ_A added to H (a
-/// quasi-definite form, μ from 1 to 1e4) or after Ruiz equilibration, on about half of them;
-/// faer's intranode Bunch–Kaufman, even with each constraint ordered next to a variable of
-/// its row, left residuals of 1e2 and more. The LU's partial pivoting copes; a symmetric
+/// to 440 in norm, with σ_min/σ_max of J_A near 5e-6 (4e-4 equilibrated), and two of five
+/// sampled faces are singular (22 zero singular values at one). Refined against the true
+/// matrix, the LDLᵀ with −1e-8 instead of −REG diverged on every face; with μ J_AᵀJ_A added
+/// to H (a quasi-definite form, μ from 1 to 1e6), on most, the others stalling at 1e-10;
+/// after Ruiz equilibration, with that term or without it, on about half; faer's intranode
+/// Bunch–Kaufman, even with each constraint ordered next to a variable of its row, left
+/// residuals of 1e2 and more. The LU's partial pivoting copes; a symmetric
 /// factorisation with pivots delayed across supernodes (MA57's kind) would be the next thing
 /// to try.
 pub(super) struct FaceKkt {
