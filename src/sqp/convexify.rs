@@ -214,17 +214,11 @@ impl Convexifier {
             v.extend(jtj.iter().map(|x| mu * x));
             v
         };
-        // The answer is the last rung that passed: its matrix is kept rather than rebuilt.
-        let mut passed = Vec::new();
         if let Some(k) = first_true(ladder.len(), |k| {
-            let v = with_mu(ladder[k]);
-            let pd = self.is_positive_definite(&v, prox);
-            if pd {
-                passed = v;
-            }
-            pd
+            self.is_positive_definite(&with_mu(ladder[k]), prox)
         }) {
             let mu = ladder[k];
+            let passed = with_mu(mu);
             self.mu = (mu * 0.5).max(1e-2);
             for r in &self.rows {
                 if let Some(res) = resid[r.row] {
@@ -334,17 +328,29 @@ impl Convexifier {
 const FACE_MU: f64 = 1e6;
 
 /// The first of `0..len` at which `holds` is true, for a `holds` that once true stays true
-/// (a positive definite `H + μ JᵀWJ + δI` stays so for larger μ and δ): the first, then the
-/// last, then a bisection, so that a ladder that fails throughout costs two factorisations.
-/// The index returned is the last one at which `holds` was found true.
-fn first_true(len: usize, mut holds: impl FnMut(usize) -> bool) -> Option<usize> {
+/// (a positive definite `H + μ JᵀWJ + δI` stays so for larger μ and δ): the first and the
+/// last, then a bisection, so that a ladder that holds or fails throughout costs two
+/// factorisations. Those two run at once, the last on a second thread: the SQP's main
+/// thread has the machine to itself here, and on two cores the pair takes the time of one
+/// (the tests are a tenth of lifting's solve).
+fn first_true(len: usize, holds: impl Fn(usize) -> bool + Sync) -> Option<usize> {
     if len == 0 {
         return None;
     }
-    if holds(0) {
+    let (first, last) = if len == 1 {
+        (holds(0), false)
+    } else {
+        std::thread::scope(|s| {
+            let last = s.spawn(|| holds(len - 1));
+            let first = holds(0);
+            // (A test that panicked proved nothing.)
+            (first, last.join().unwrap_or(false))
+        })
+    };
+    if first {
         return Some(0);
     }
-    if len == 1 || !holds(len - 1) {
+    if !last {
         return None;
     }
     let (mut lo, mut hi) = (0, len - 1);
@@ -424,16 +430,12 @@ mod tests {
     fn first_true_finds_the_switch_of_a_monotone_test_in_few_calls() {
         for len in 0..12 {
             for switch in 0..=len {
-                let mut calls = 0;
-                let mut last_true = None;
+                let calls = std::sync::atomic::AtomicUsize::new(0);
                 let found = first_true(len, |k| {
-                    calls += 1;
-                    if k >= switch {
-                        last_true = Some(k);
-                    }
+                    calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                     k >= switch
                 });
-                assert_eq!(found, last_true, "the answer is the last index found true");
+                let calls = calls.into_inner();
                 assert_eq!(
                     found,
                     (switch < len).then_some(switch),
