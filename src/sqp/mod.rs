@@ -732,30 +732,22 @@ impl<'a> Sqp<'a> {
                     ub: &ub,
                     tol: qp_tol,
                 };
-                if !exact_rejected && iter > 1 && shortcuts.exact_due() {
-                    // Where the last step's face needed a shift to make the exact Hessian
-                    // positive definite, the dual active set fails at the neighbouring faces
-                    // (lifting HS N = 50: all 7 such attempts, 0.2 s; at 6 of them dozens of
-                    // the step box's bounds joined the face at once and made it singular):
-                    // that counts as a failure without the attempt.
-                    let indefinite =
-                        matches!(last_convexity, convexify::Convexity::Face(d) if d > 0.0);
-                    if !indefinite {
-                        // Their point is a strict local solution of the exact subproblem, at
-                        // the cost of a few factorisations instead of an interior-point solve.
-                        let face = QpArgs {
-                            h: &self.convex.without_augmentation(&h),
-                            g: &g,
-                            ..args
-                        };
-                        trial = self.exact_warm_start(
-                            &face,
-                            &exact,
-                            (&shortcuts.start(&lam), shortcuts.interior()),
-                            (rho, prox),
-                        );
-                        trial_polished = trial.is_some();
-                    }
+                let shifted = matches!(last_convexity, convexify::Convexity::Face(d) if d > 0.0);
+                if !exact_rejected && iter > 1 && shortcuts.exact_due(shifted) {
+                    // Their point is a strict local solution of the exact subproblem, at the
+                    // cost of a few factorisations instead of an interior-point solve.
+                    let face = QpArgs {
+                        h: &self.convex.without_augmentation(&h),
+                        g: &g,
+                        ..args
+                    };
+                    trial = self.exact_warm_start(
+                        &face,
+                        &exact,
+                        (&shortcuts.start(&lam), shortcuts.interior()),
+                        (rho, prox),
+                    );
+                    trial_polished = trial.is_some();
                     shortcuts.exact_outcome(trial_polished);
                 }
                 if trial.is_none() && local_phase && !exact_rejected {

@@ -12,8 +12,9 @@
 //!   failures in a row the next attempt waits k iterations (up to 4): where the active set
 //!   keeps changing (the glider) failed attempts cost more than they save. The SQP tries
 //!   the same warm start on the subproblem with the exact Hessian where that is not
-//!   provably convex (with its own count of failures), and keeps the point if the Hessian
-//!   is positive definite on its face.
+//!   provably convex (with its own count of failures, to which an attempt after a step whose
+//!   face needed a shift counts unmade), and keeps the point if the Hessian is positive
+//!   definite on its face.
 //! - **Without slacks.** Next, when the last subproblem was consistent (or the penalty is at
 //!   its largest), the subproblem in its plain form: then it is the SQP step at a fraction of
 //!   the elastic form's cost. When Clarabel proves it inconsistent, the next attempt waits for
@@ -156,9 +157,17 @@ impl Shortcuts {
     }
 
     /// Whether a warm start of the exact-Hessian subproblem is worth trying: the last
-    /// subproblem was consistent and the wait after failed ones is over.
-    pub(super) fn exact_due(&self) -> bool {
-        self.consistent && self.exact.wait == 0
+    /// subproblem was consistent, the wait after failed ones is over, and the last step's face
+    /// did not need a shift to make the exact Hessian positive definite (`shifted`). After
+    /// such a face the dual active set fails at the neighbouring ones (lifting HS N = 50: all
+    /// 7 such attempts, 0.2 s; at 6 of them dozens of the step box's bounds joined the face
+    /// at once and made it singular), so a due attempt there counts as failed unmade.
+    pub(super) fn exact_due(&mut self, shifted: bool) -> bool {
+        let due = self.consistent && self.exact.wait == 0;
+        if due && shifted {
+            self.exact.outcome(false);
+        }
+        due && !shifted
     }
 
     /// Records whether the exact-Hessian warm start gave the step.
@@ -195,5 +204,23 @@ impl Shortcuts {
     /// Whether the warm start's multipliers are an interior-point answer's.
     pub(super) fn interior(&self) -> bool {
         self.interior
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_exact_attempt_after_a_shifted_face_backs_off_as_a_failure() {
+        let (mut unmade, mut failed) = (Shortcuts::new(1), Shortcuts::new(1));
+        assert!(!unmade.exact_due(true), "not tried after a shifted face");
+        assert!(failed.exact_due(false));
+        failed.exact_outcome(false);
+        for _ in 0..6 {
+            unmade.next_iteration();
+            failed.next_iteration();
+            assert_eq!(unmade.exact_due(false), failed.exact_due(false));
+        }
     }
 }
