@@ -12,7 +12,7 @@
 //! again at once. Faces that differ from the last by a few constraints are solved with the
 //! factors of a base and a bordered Schur complement (`FaceKkt`), so the few changes cost a
 //! few sparse triangular solves each instead of an interior-point solve. The steps solve the
-//! faces with δ as it is; the last face is solved again with the proximal-point passes, as
+//! faces with δ as it is; the last face is solved again with the proximal-point pass, as
 //! polishing solves it.
 //!
 //! The subproblem is strictly convex on the faces the method visits when its Hessian is
@@ -119,7 +119,7 @@ impl ElasticQp {
         loop {
             let adding = self.violated_set(q, &x.0, &on_face);
             if adding.is_empty() {
-                // The same face with the proximal-point passes, as polishing solves it.
+                // The same face with the proximal-point pass, as polishing solves it.
                 let y = self.solve_face(q, &active)?;
                 return [y, x].into_iter().find_map(|(d, lambda, z)| {
                     self.is_kkt_point(q, &active, &d, &lambda, &z)

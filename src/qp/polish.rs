@@ -51,10 +51,8 @@ const SUPERSET_SIMPLICIAL: (f64, f64) = (1.05, 10.0);
 fn dense_len(dim: usize) -> usize {
     10 * (dim as f64).sqrt() as usize
 }
-/// Largest first proximal-point correction, relative to the step, that is taken.
+/// Largest proximal-point correction, relative to the step, that is taken.
 const PROX_PERTURBATION: f64 = 1e-2;
-/// Most proximal-point passes per face solve.
-const PROX_PASSES: usize = 5;
 /// Blocking constraints a face step may add.
 const MAX_BLOCKS: usize = 20;
 /// Active-set corrections tried before the interior-point answer is kept as it is.
@@ -381,7 +379,7 @@ impl ElasticQp {
         self.face_solution(q, active, true)
     }
 
-    /// [`Self::solve_face`], with the proximal-point passes that remove δ where the face's
+    /// [`Self::solve_face`], with the proximal-point pass that removes δ where the face's
     /// curvature allows (`proximal`), or the solution of the system with δ as it is.
     #[allow(clippy::type_complexity)]
     pub(super) fn face_solution(
@@ -435,27 +433,20 @@ impl ElasticQp {
             return None;
         }
         // Where every curvature of the face is far above the proximal term δ, it only
-        // perturbs the step (by about δ/curvature), and proximal-point passes remove it: an
-        // exact step on a linear-quadratic problem then lands on its solution. Where δ
-        // matters (flat directions) the first pass is large and is not taken.
+        // perturbs the step (by about δ/curvature), and one proximal-point pass removes that
+        // to first order, leaving about (δ/curvature)² of it: an exact step on a
+        // linear-quadratic problem then lands on its solution. Where δ matters (flat
+        // directions) the pass is large and is not taken.
         if proximal && q.delta > 0.0 {
             let norm = |x: &[f64]| x[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-            let mut limit = PROX_PERTURBATION * norm(&x);
-            for _ in 0..PROX_PASSES {
-                let mut c = vec![0.0; dim];
-                for j in 0..n {
-                    c[j] = q.delta * x[j];
-                }
-                kkt.solve(&mut c);
-                let size = norm(&c);
-                if !size.is_finite() || size > limit {
-                    break;
-                }
+            let mut c = vec![0.0; dim];
+            for j in 0..n {
+                c[j] = q.delta * x[j];
+            }
+            kkt.solve(&mut c);
+            let size = norm(&c);
+            if size.is_finite() && size <= PROX_PERTURBATION * norm(&x) {
                 x.iter_mut().zip(&c).for_each(|(x, c)| *x += c);
-                if size <= 1e-15 * norm(&x) {
-                    break;
-                }
-                limit = 0.1 * size;
             }
         }
         let mut lambda = vec![0.0; m];

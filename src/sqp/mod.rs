@@ -249,7 +249,7 @@ impl<'a> Sqp<'a> {
         // A δ that falls with the KKT error leaves the flat directions of an optimum such as
         // lifting's nearly singular, and near it the steps along them ran into hundreds of the
         // step box's bounds at once: at HS N = 200, 24 of the last 29 iterations went to
-        // Clarabel. The proximal-point passes remove δ again where the face's curvature allows.
+        // Clarabel. The proximal-point pass removes δ again where the face's curvature allows.
         let prox = prox.max(PROX_MAX);
         let w = shortcut::warm_start(
             &mut self.qp,
