@@ -161,11 +161,6 @@ pub const MAX_INITIAL_MULTIPLIER: f64 = 1e3;
 /// Constraints and bounds this close (relative, scaled) to a bound count as active for the
 /// least-squares multipliers.
 const NEAR_BOUND: f64 = 1e-6;
-/// The subproblems' largest tolerance (Clarabel's), and the one while the violation (scaled)
-/// exceeds [`FAR_VIOLATION`] and the penalty is at its initial value.
-const QP_TOL: f64 = 1e-7;
-const QP_TOL_FAR: f64 = 1e-4;
-const FAR_VIOLATION: f64 = 1.0;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
 /// The largest proximal term (scaled) of the other steps, which falls with the KKT error, and
@@ -713,22 +708,7 @@ impl<'a> Sqp<'a> {
             let lb: Vec<f64> = (0..self.n).map(|j| (xl[j] - p.xs[j]).max(-trust)).collect();
             let ub: Vec<f64> = (0..self.n).map(|j| (xu[j] - p.xs[j]).min(trust)).collect();
             let viol0: f64 = (0..self.m).map(|i| violation(p.c[i], cl[i], cu[i])).sum();
-            // A thousandth of the KKT error, within [1e-9, 1e-7]; far from feasibility, up to
-            // 1e-4: there a subproblem's step only points the way (the filter and the next
-            // subproblems correct it). Not once the penalty has had to rise: then the
-            // subproblems' slacks steer it and tell an infeasible problem (whose violation
-            // stays large) from a hard one, compared with a millionth of the violation. Lifting HS N = 50's first two subproblems need Clarabel:
-            // at 1e-4 they take 9 and 15 interior-point iterations, at 1e-7 22 and 28 and a
-            // NumericalError in its last iterations (then a second solve). The first steps
-            // differ, and the solves took fewer iterations at every mesh tried (HS N = 25, 40,
-            // 50, 60, 75, 100, 200: 44, 47, 57, 59, 68, 66, 121 before, 38, 45, 38, 56, 50,
-            // 54, 96 after).
-            let cap = if kkt.primal > FAR_VIOLATION && rho <= self.set.rho_init {
-                QP_TOL_FAR
-            } else {
-                QP_TOL
-            };
-            let qp_tol = (1e-3 * kkt.max()).clamp(1e-9, cap);
+            let qp_tol = (1e-3 * kkt.max()).clamp(1e-9, 1e-7);
             // The trial solve of an unverified exact subproblem, reused as the first solve.
             let mut trial: Option<QpSolution> = None;
             let mut trial_polished = false;
