@@ -48,7 +48,7 @@
 //! indefinite where the hip torque is at its limit, so steps with element-wise clamped
 //! Hessians converge only linearly (J ≈ 0.533 after 200 iterations at HS N = 50): the SQP
 //! takes the exact Hessian's step wherever it is positive definite on the subproblem's face,
-//! and converges in 57 iterations to J = 0.5152475 (the spec's reference is 0.515239).
+//! and converges in 33 iterations to J = 0.5152475 (the spec's reference is 0.515239).
 
 use crate::Scalar;
 use crate::multibody::{Body, DhRow, PlanarChain};

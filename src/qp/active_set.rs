@@ -12,8 +12,8 @@
 //! again at once. Faces that differ from the last by a few constraints are solved with the
 //! factors of a base and a bordered Schur complement (`FaceKkt`), so the few changes cost a
 //! few sparse triangular solves each instead of an interior-point solve. The steps solve the
-//! faces with δ as it is; the last face is solved again with the proximal-point pass, as
-//! polishing solves it.
+//! faces with δ as it is; the last face is solved again with the proximal-point pass, taken
+//! however large it is, and kept where the answer is still a KKT point.
 //!
 //! The subproblem is strictly convex on the faces the method visits when its Hessian is
 //! positive definite on the equalities' null space; then the answer is the one Clarabel
@@ -99,7 +99,7 @@ impl ElasticQp {
         });
         let mut active: Vec<Active> = rows.chain(bounds).collect();
         let mut steps = 1;
-        let mut x = self.face_solution(q, &active, false)?;
+        let mut x = self.face_solution(q, &active, None)?;
         // Dual feasibility first: drop every inequality held with the wrong sign.
         loop {
             let before = active.len();
@@ -112,15 +112,19 @@ impl ElasticQp {
             if steps > MAX_STEPS {
                 return None;
             }
-            x = self.face_solution(q, &active, false)?;
+            x = self.face_solution(q, &active, None)?;
         }
         let mut on_face = vec![false; m + n];
         active.iter().for_each(|a| on_face[a.index] = true);
         loop {
             let adding = self.violated_set(q, &x.0, &on_face);
             if adding.is_empty() {
-                // The same face with the proximal-point pass, as polishing solves it.
-                let y = self.solve_face(q, &active)?;
+                // The same face with the proximal-point pass however large it is: along the
+                // flat directions of an optimum (lifting's), where δ holds the steps to a
+                // fraction of the Newton step, it lengthens them, and the KKT test below
+                // keeps them only where they stay within the subproblem's constraints
+                // (lifting HS N = 50: 33 iterations instead of 38; N = 100: 47 instead of 54).
+                let y = self.face_solution(q, &active, Some(f64::INFINITY))?;
                 return [y, x].into_iter().find_map(|(d, lambda, z)| {
                     self.is_kkt_point(q, &active, &d, &lambda, &z)
                         .then(|| QpSolution {
@@ -148,7 +152,7 @@ impl ElasticQp {
                 if steps > MAX_STEPS {
                     return None;
                 }
-                let x1 = self.face_solution(q, &active, false)?;
+                let x1 = self.face_solution(q, &active, None)?;
                 let tol = sign_tol(&x1.1, &x1.2);
                 // An added constraint whose multiplier takes the wrong sign does not remove
                 // its violation on this face: it leaves again at once.

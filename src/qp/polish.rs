@@ -51,7 +51,7 @@ const SUPERSET_SIMPLICIAL: (f64, f64) = (1.05, 10.0);
 fn dense_len(dim: usize) -> usize {
     10 * (dim as f64).sqrt() as usize
 }
-/// Largest proximal-point correction, relative to the step, that is taken.
+/// Largest proximal-point correction, relative to the step, that polishing takes.
 const PROX_PERTURBATION: f64 = 1e-2;
 /// Blocking constraints a face step may add.
 const MAX_BLOCKS: usize = 20;
@@ -225,7 +225,7 @@ impl ElasticQp {
             delta: 1.0,
             ..*q
         };
-        let (_, mut lambda, _) = self.face_solution(&unit, &active, false)?;
+        let (_, mut lambda, _) = self.face_solution(&unit, &active, None)?;
         for a in active
             .iter()
             .filter(|a| a.index < m && a.side != Side::Equal)
@@ -376,17 +376,18 @@ impl ElasticQp {
         q: &QpData,
         active: &[Active],
     ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
-        self.face_solution(q, active, true)
+        self.face_solution(q, active, Some(PROX_PERTURBATION))
     }
 
-    /// [`Self::solve_face`], with the proximal-point pass that removes δ where the face's
-    /// curvature allows (`proximal`), or the solution of the system with δ as it is.
+    /// [`Self::solve_face`], with the proximal-point pass that removes δ to first order when it
+    /// changes the step by at most `proximal` (relative), or the solution of the system with
+    /// δ as it is (`None`).
     #[allow(clippy::type_complexity)]
     pub(super) fn face_solution(
         &mut self,
         q: &QpData,
         active: &[Active],
-        proximal: bool,
+        proximal: Option<f64>,
     ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
         let (n, m) = (self.n, self.m);
         let dim = n + active.len();
@@ -436,8 +437,10 @@ impl ElasticQp {
         // perturbs the step (by about δ/curvature), and one proximal-point pass removes that
         // to first order, leaving about (δ/curvature)² of it: an exact step on a
         // linear-quadratic problem then lands on its solution. Where δ matters (flat
-        // directions) the pass is large and is not taken.
-        if proximal && q.delta > 0.0 {
+        // directions) the pass is large, and is taken only where the caller allows it.
+        if let Some(limit) = proximal
+            && q.delta > 0.0
+        {
             let norm = |x: &[f64]| x[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
             let mut c = vec![0.0; dim];
             for j in 0..n {
@@ -445,7 +448,7 @@ impl ElasticQp {
             }
             kkt.solve(&mut c);
             let size = norm(&c);
-            if size.is_finite() && size <= PROX_PERTURBATION * norm(&x) {
+            if size.is_finite() && size <= limit * norm(&x) {
                 x.iter_mut().zip(&c).for_each(|(x, c)| *x += c);
             }
         }
