@@ -163,7 +163,7 @@ pub const MAX_INITIAL_MULTIPLIER: f64 = 1e3;
 const NEAR_BOUND: f64 = 1e-6;
 /// The subproblems' largest tolerance (Clarabel's).
 const QP_TOL: f64 = 1e-7;
-/// The first subproblem's, when the initial point is farther than [`FAR_VIOLATION`] (scaled)
+/// The first iteration's, when the initial point is farther than [`FAR_VIOLATION`] (scaled)
 /// from feasibility.
 const QP_TOL_FIRST: f64 = 1e-4;
 const FAR_VIOLATION: f64 = 1.0;
@@ -714,12 +714,12 @@ impl<'a> Sqp<'a> {
             let lb: Vec<f64> = (0..self.n).map(|j| (xl[j] - p.xs[j]).max(-trust)).collect();
             let ub: Vec<f64> = (0..self.n).map(|j| (xu[j] - p.xs[j]).min(trust)).collect();
             let viol0: f64 = (0..self.m).map(|i| violation(p.c[i], cl[i], cu[i])).sum();
-            // A thousandth of the KKT error, within [1e-9, 1e-7]; up to 1e-4 for the first
-            // subproblem far from feasibility: linearised at the guess, its step only points
-            // the way. (Lifting HS N = 50: 9 interior-point iterations instead of 22, and 38
-            // SQP iterations instead of 57.) Not later: tolerances that loose while the
-            // violation stays large took the solve from a coarse mesh's solution (lifting
-            // `-n 15,50`) to the iteration limit.
+            // A thousandth of the KKT error, within [1e-9, 1e-7]; up to 1e-4 in the first
+            // iteration far from feasibility: its subproblems, linearised at the guess, only
+            // point the way. (Lifting HS N = 50: 9 interior-point iterations instead of 22,
+            // and 38 SQP iterations instead of 57; with the penalty's subproblems at 1e-7, 50.)
+            // Not later: tolerances that loose while the violation stays large took the solve
+            // from a coarse mesh's solution (lifting `-n 15,50`) to the iteration limit.
             let cap = if iter == 1 && kkt.primal > FAR_VIOLATION {
                 QP_TOL_FIRST
             } else {
