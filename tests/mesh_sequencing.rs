@@ -7,6 +7,7 @@ mod common;
 use common::quiet_options;
 use predyn::Method;
 use predyn::problems::brachistochrone::Brachistochrone;
+use predyn::problems::lifting::{Lifting, LiftingParams};
 use predyn::problems::min_time::MinTime;
 use predyn::run::{self, RunError, SolveOptions};
 use predyn::solution::Solution;
@@ -68,6 +69,33 @@ fn a_coarse_solution_starts_the_fine_mesh_near_its_optimum() {
         "started from the solution on hs N = 10 (Converged, {} iterations",
         stage.iterations
     )));
+}
+
+/// A coarse solution far from converged is a poor start but still a start: lifting's N = 15
+/// solution (its objective 23 % below N = 50's) starts N = 50, which converges to the optimum
+/// of the solve from the guess. (With every subproblem solved to 1e-4 while the violation
+/// exceeded 1, the N = 50 solve ran to the iteration limit from it.)
+#[test]
+fn lifting_from_its_n15_solution_converges_at_n50() {
+    let problem = Lifting::new(LiftingParams::default());
+    let seq = run::solve(
+        &problem,
+        &SolveOptions {
+            coarse: vec![15],
+            ..quiet_options(Method::HermiteSimpson, 50)
+        },
+    )
+    .expect("runs")
+    .solution;
+    assert_eq!(seq.stages[0].status, SqpStatus::Converged);
+    assert_eq!(seq.status, SqpStatus::Converged, "{}", seq.message);
+    assert!(seq.iterations < 100, "{} iterations", seq.iterations);
+    // J = 0.5152475 from the guess (`tests/lifting.rs`).
+    assert!(
+        (seq.objective - 0.5152475).abs() < 1e-6,
+        "{}",
+        seq.objective
+    );
 }
 
 /// A solution of another method and mesh is a start too (trapezoidal N = 20 for

@@ -383,6 +383,42 @@ mod tests {
         assert_eq!(checked, 20);
     }
 
+    /// min ½ h d² + g d with d ≤ `cap`, curvature h equal to δ: the face's system with δ gives
+    /// half the Newton step, one proximal-point pass three quarters of it.
+    fn flat_step(cap: f64) -> f64 {
+        let mut qp = ElasticQp::new(1, 1, &[(0, 0)], &[(0, 0)], &[f64::NEG_INFINITY], &[cap]);
+        let q = QpData {
+            h: &[1e-6],
+            g: &[-1e-6],
+            j: &[1.0],
+            c: &[0.0],
+            cl: &[f64::NEG_INFINITY],
+            cu: &[cap],
+            lb: &[-100.0],
+            ub: &[100.0],
+            rho: 1e4,
+            delta: 1e-6,
+            tol: 1e-9,
+        };
+        let start = QpSolution {
+            d: vec![0.0],
+            s: vec![0.0],
+            lambda: vec![0.0],
+            z: vec![0.0],
+            iterations: 0,
+            status: SolverStatus::Solved,
+        };
+        qp.dual_active_set(&q, &start, false).expect("solved").d[0]
+    }
+
+    #[test]
+    fn the_last_faces_proximal_pass_is_taken_however_large_while_it_stays_feasible() {
+        // The pass is half the step (polishing's test, 1 %, would refuse it).
+        assert!((flat_step(10.0) - 0.75).abs() < 1e-9, "{}", flat_step(10.0));
+        // Past the constraint it would be no KKT point: the step with δ stands.
+        assert!((flat_step(0.6) - 0.5).abs() < 1e-9, "{}", flat_step(0.6));
+    }
+
     #[test]
     fn an_inconsistent_subproblem_is_given_up() {
         // d0 + d1 = 1 with both variables at most 0.25: no feasible point.
