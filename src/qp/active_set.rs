@@ -22,7 +22,7 @@
 //! removes its violation) and gives up when that fails, when a face is singular or when the
 //! steps run out. Its answer is kept only if it is a KKT point of the whole subproblem.
 
-use super::polish::{Active, Side, feas_tol, oriented, sign_tol};
+use super::polish::{Active, Iterate, Side, feas_tol, oriented, sign_tol};
 use super::{ElasticQp, QpData, QpSolution};
 use clarabel::solver::SolverStatus;
 
@@ -59,8 +59,6 @@ fn violated(v: f64, lo: f64, hi: f64) -> Option<(f64, Side, f64)> {
         None
     }
 }
-
-type Iterate = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 impl ElasticQp {
     /// The solution of `q` (without slacks) by the dual active-set method, started on the
@@ -99,7 +97,7 @@ impl ElasticQp {
         });
         let mut active: Vec<Active> = rows.chain(bounds).collect();
         let mut steps = 1;
-        let mut x = self.face_solution(q, &active, None)?;
+        let mut x = self.face_solution(q, &active, false)?;
         // Dual feasibility first: drop every inequality held with the wrong sign.
         loop {
             let before = active.len();
@@ -112,7 +110,7 @@ impl ElasticQp {
             if steps > MAX_STEPS {
                 return None;
             }
-            x = self.face_solution(q, &active, None)?;
+            x = self.face_solution(q, &active, false)?;
         }
         let mut on_face = vec![false; m + n];
         active.iter().for_each(|a| on_face[a.index] = true);
@@ -124,7 +122,7 @@ impl ElasticQp {
                 // fraction of the Newton step, it lengthens them, and the KKT test below
                 // keeps them only where they stay within the subproblem's constraints
                 // (lifting HS N = 50: 33 iterations instead of 38; N = 100: 47 instead of 54).
-                let y = self.face_solution(q, &active, Some(f64::INFINITY))?;
+                let y = self.with_proximal_pass(q, &active, &x)?;
                 return [y, x].into_iter().find_map(|(d, lambda, z)| {
                     self.is_kkt_point(q, &active, &d, &lambda, &z)
                         .then(|| QpSolution {
@@ -152,7 +150,7 @@ impl ElasticQp {
                 if steps > MAX_STEPS {
                     return None;
                 }
-                let x1 = self.face_solution(q, &active, None)?;
+                let x1 = self.face_solution(q, &active, false)?;
                 let tol = sign_tol(&x1.1, &x1.2);
                 // An added constraint whose multiplier takes the wrong sign does not remove
                 // its violation on this face: it leaves again at once.

@@ -225,7 +225,7 @@ impl ElasticQp {
             delta: 1.0,
             ..*q
         };
-        let (_, mut lambda, _) = self.face_solution(&unit, &active, None)?;
+        let (_, mut lambda, _) = self.face_solution(&unit, &active, false)?;
         for a in active
             .iter()
             .filter(|a| a.index < m && a.side != Side::Equal)
@@ -370,25 +370,19 @@ impl ElasticQp {
 
     /// Solves the KKT system of `q` with the `active` constraints as equalities; returns the
     /// step and the multipliers (zero for inactive constraints).
-    #[allow(clippy::type_complexity)]
-    pub(super) fn solve_face(
-        &mut self,
-        q: &QpData,
-        active: &[Active],
-    ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
-        self.face_solution(q, active, Some(PROX_PERTURBATION))
+    pub(super) fn solve_face(&mut self, q: &QpData, active: &[Active]) -> Option<Iterate> {
+        self.face_solution(q, active, true)
     }
 
-    /// [`Self::solve_face`], with the proximal-point pass that removes δ to first order when it
-    /// changes the step by at most `proximal` (relative), or the solution of the system with
-    /// δ as it is (`None`).
-    #[allow(clippy::type_complexity)]
+    /// [`Self::solve_face`], with the proximal-point pass that removes δ where it changes the
+    /// step by at most [`PROX_PERTURBATION`] (`proximal`), or the solution of the system with
+    /// δ as it is.
     pub(super) fn face_solution(
         &mut self,
         q: &QpData,
         active: &[Active],
-        proximal: Option<f64>,
-    ) -> Option<(Vec<f64>, Vec<f64>, Vec<f64>)> {
+        proximal: bool,
+    ) -> Option<Iterate> {
         let (n, m) = (self.n, self.m);
         let dim = n + active.len();
         let kkt = self
@@ -433,37 +427,54 @@ impl ElasticQp {
         if rmax.is_nan() || rmax > 1e-10 * scale {
             return None;
         }
-        // Where every curvature of the face is far above the proximal term δ, it only
-        // perturbs the step (by about δ/curvature), and one proximal-point pass removes that
-        // to first order, leaving about (δ/curvature)² of it: an exact step on a
-        // linear-quadratic problem then lands on its solution. Where δ matters (flat
-        // directions) the pass is large, and is taken only where the caller allows it.
-        if let Some(limit) = proximal
-            && q.delta > 0.0
-        {
-            let norm = |x: &[f64]| x[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-            let mut c = vec![0.0; dim];
-            for j in 0..n {
-                c[j] = q.delta * x[j];
-            }
-            kkt.solve(&mut c);
-            let size = norm(&c);
-            if size.is_finite() && size <= limit * norm(&x) {
-                x.iter_mut().zip(&c).for_each(|(x, c)| *x += c);
-            }
+        if proximal {
+            kkt.proximal_pass(q.delta, &mut x, PROX_PERTURBATION);
         }
-        let mut lambda = vec![0.0; m];
-        let mut z = vec![0.0; n];
-        for (k, a) in active.iter().enumerate() {
-            if a.index < m {
-                lambda[a.index] = x[n + k];
-            } else {
-                z[a.index - m] = x[n + k];
-            }
-        }
-        x.truncate(n);
-        Some((x, lambda, z))
+        Some(unpack(n, m, active, x))
     }
+
+    /// `x`, the solution with δ of `active`'s face (the last face solved), with the
+    /// proximal-point pass however large it is.
+    pub(super) fn with_proximal_pass(
+        &mut self,
+        q: &QpData,
+        active: &[Active],
+        x: &Iterate,
+    ) -> Option<Iterate> {
+        let (n, m) = (self.n, self.m);
+        let kkt = self.face_kkt.as_mut()?;
+        // (The face's factors are still there: `prepare` finds them and reuses the border.)
+        kkt.prepare(q, active)?;
+        let mut full = x.0.clone();
+        full.extend(active.iter().map(|a| {
+            if a.index < m {
+                x.1[a.index]
+            } else {
+                x.2[a.index - m]
+            }
+        }));
+        kkt.proximal_pass(q.delta, &mut full, f64::INFINITY);
+        Some(unpack(n, m, active, full))
+    }
+}
+
+/// A face's step and multipliers (zero for inactive constraints).
+pub(super) type Iterate = (Vec<f64>, Vec<f64>, Vec<f64>);
+
+/// The step and the multipliers of a face's solution `x` (the variables, then the active
+/// indices in `active`'s order).
+fn unpack(n: usize, m: usize, active: &[Active], mut x: Vec<f64>) -> Iterate {
+    let mut lambda = vec![0.0; m];
+    let mut z = vec![0.0; n];
+    for (k, a) in active.iter().enumerate() {
+        if a.index < m {
+            lambda[a.index] = x[n + k];
+        } else {
+            z[a.index - m] = x[n + k];
+        }
+    }
+    x.truncate(n);
+    (x, lambda, z)
 }
 
 /// The KKT systems of faces. One face's matrix is factorised (the *base*); a face that differs
@@ -779,6 +790,29 @@ impl FaceKkt {
             schur,
         };
         true
+    }
+
+    /// One proximal-point pass `(K + δI) c = δ x`, `x ← x + c`, on the current face's solution
+    /// `x`, taken when c is at most `limit` of x (relative). Where every curvature of the face
+    /// is far above δ, δ only perturbs the step (by about δ/curvature), and the pass removes
+    /// that to first order, leaving about (δ/curvature)² of it: an exact step on a
+    /// linear-quadratic problem then lands on its solution. Where δ matters (flat directions)
+    /// the pass is large.
+    fn proximal_pass(&self, delta: f64, x: &mut [f64], limit: f64) {
+        if delta <= 0.0 {
+            return;
+        }
+        let n = self.n;
+        let norm = |x: &[f64]| x[..n].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let mut c = vec![0.0; x.len()];
+        for j in 0..n {
+            c[j] = delta * x[j];
+        }
+        self.solve(&mut c);
+        let size = norm(&c);
+        if size.is_finite() && size <= limit * norm(x) {
+            x.iter_mut().zip(&c).for_each(|(x, c)| *x += c);
+        }
     }
 
     /// Solves the current face's system (regularised), in place.

@@ -163,9 +163,9 @@ pub const MAX_INITIAL_MULTIPLIER: f64 = 1e3;
 const NEAR_BOUND: f64 = 1e-6;
 /// The subproblems' largest tolerance (Clarabel's).
 const QP_TOL: f64 = 1e-7;
-/// The first iteration's, when the initial point is farther than [`FAR_VIOLATION`] (scaled)
-/// from feasibility.
+/// The first iteration's, when the initial point is far from feasibility.
 const QP_TOL_FIRST: f64 = 1e-4;
+/// Scaled violation above which the initial point counts as far from feasibility.
 const FAR_VIOLATION: f64 = 1.0;
 /// The proximal term (scaled) of the steps from a stationary but infeasible point.
 const FEASIBILITY_PROX: f64 = 1e-4;
