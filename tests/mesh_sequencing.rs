@@ -77,24 +77,25 @@ fn a_coarse_solution_starts_the_fine_mesh_near_its_optimum() {
 /// exceeded 1, the N = 50 solve ran to the iteration limit from it.)
 #[test]
 fn lifting_from_its_n15_solution_converges_at_n50() {
-    let problem = Lifting::new(LiftingParams::default());
-    let seq = run::solve(
-        &problem,
-        &SolveOptions {
-            coarse: vec![15],
+    let lift = |coarse: Vec<usize>| {
+        let problem = Lifting::new(LiftingParams::default());
+        let opts = SolveOptions {
+            coarse,
             ..quiet_options(Method::HermiteSimpson, 50)
-        },
-    )
-    .expect("runs")
-    .solution;
+        };
+        run::solve(&problem, &opts).expect("runs").solution
+    };
+    let cold = std::thread::spawn(move || lift(Vec::new()));
+    let seq = lift(vec![15]);
+    let cold = cold.join().unwrap();
     assert_eq!(seq.stages[0].status, SqpStatus::Converged);
     assert_eq!(seq.status, SqpStatus::Converged, "{}", seq.message);
     assert!(seq.iterations < 100, "{} iterations", seq.iterations);
-    // J = 0.5152475 from the guess (`tests/lifting.rs`).
     assert!(
-        (seq.objective - 0.5152475).abs() < 1e-6,
-        "{}",
-        seq.objective
+        (seq.objective - cold.objective).abs() < 1e-6 * cold.objective,
+        "{} vs {} from the guess",
+        seq.objective,
+        cold.objective
     );
 }
 
