@@ -554,6 +554,13 @@ struct System {
     values: Vec<f64>,
 }
 
+/// Bitwise equality, a `memcmp`: several times faster than comparing the values one by one,
+/// which `prepare` does for each face over the whole H and J. (It errs only towards a new
+/// factorisation: −0 and +0 differ.)
+fn same_bits(a: &[f64], b: &[f64]) -> bool {
+    bytemuck::cast_slice::<f64, u8>(a) == bytemuck::cast_slice::<f64, u8>(b)
+}
+
 /// A (row, column) entry of a sparsity pattern.
 type Entry = (usize, usize);
 
@@ -680,10 +687,9 @@ impl FaceKkt {
     /// Makes `active` the current face: a border of the base when it can be, a new base
     /// otherwise. `None` if a factorisation fails.
     fn prepare(&mut self, q: &QpData, active: &[Active]) -> Option<()> {
-        let same_values = self
-            .factored
-            .as_ref()
-            .is_some_and(|(h, j, delta)| *h == q.h && *j == q.j && *delta == q.delta);
+        let same_values = self.factored.as_ref().is_some_and(|(h, j, delta)| {
+            same_bits(h, q.h) && same_bits(j, q.j) && delta.to_bits() == q.delta.to_bits()
+        });
         if same_values && self.bordered(q, active) {
             return Some(());
         }
@@ -1368,6 +1374,14 @@ mod tests {
             b.1[0] == 0.0 && b.2[2] == 0.0,
             "dropped multipliers are zero"
         );
+    }
+
+    #[test]
+    fn values_are_the_same_only_bit_for_bit() {
+        assert!(same_bits(&[1.0, -2.5, f64::NAN], &[1.0, -2.5, f64::NAN]));
+        assert!(!same_bits(&[1.0, 0.0], &[1.0, -0.0]), "−0 refactorises");
+        assert!(!same_bits(&[1.0], &[1.0, 0.0]));
+        assert!(!same_bits(&[1.0, 2.0], &[1.0, 2.0 + f64::EPSILON * 2.0]));
     }
 
     #[test]

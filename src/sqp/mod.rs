@@ -768,10 +768,16 @@ impl<'a> Sqp<'a> {
                     shortcuts.exact_outcome(trial_polished);
                 }
                 if trial.is_none() && local_phase && !exact_rejected {
-                    trial = self.qp.solve(&args.data(rho, delta)).ok();
+                    let data = args.data(rho, delta);
+                    trial = shortcuts
+                        .plain_form(&mut self.qp, &data, self.set.rho_max, &mut qp_total)
+                        .or_else(|| {
+                            let t = self.qp.solve(&data).ok()?;
+                            qp_total += t.iterations as usize;
+                            Some(t)
+                        });
                 }
                 trial = trial.filter(|t| {
-                    qp_total += t.iterations as usize;
                     let gd: f64 = g.iter().zip(&t.d).map(|(a, b)| a * b).sum();
                     matches!(t.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
                         && gd + rho * (t.s.iter().sum::<f64>() - viol0) < 0.0
@@ -997,7 +1003,7 @@ impl<'a> Sqp<'a> {
                                 (&s, !polished),
                                 (rho, prox),
                                 &mut delta,
-                                &mut qp_total,
+                                (&mut qp_total, &mut shortcuts),
                                 observer,
                             ) {
                                 let v = filter.test(viol0, p.f, gd, 1.0, thc, fc, self.set.armijo);
@@ -1297,7 +1303,8 @@ impl<'a> Sqp<'a> {
     /// correction with a factorisation or two, as IPOPT's correction reuses its KKT
     /// factorisation. When they do not settle, the dual active-set method from the step's
     /// multipliers (`interior` if they are an interior-point answer's) reaches the
-    /// correction's face in a few more; Clarabel solves it only when that gives up too.
+    /// correction's face in a few more; Clarabel solves it only when that gives up too, in
+    /// the plain form where that is due (`Shortcuts::plain_form`), else the elastic one.
     #[allow(clippy::too_many_arguments)]
     fn second_order_correction(
         &mut self,
@@ -1307,7 +1314,7 @@ impl<'a> Sqp<'a> {
         (step, interior): (&QpSolution, bool),
         (rho, prox): (f64, f64),
         delta: &mut f64,
-        qp_total: &mut usize,
+        (qp_total, shortcuts): (&mut usize, &mut Shortcuts),
         observer: &mut dyn Observer,
     ) -> Option<(Vec<f64>, f64, f64)> {
         let jd = self.jac_times(a.j, &step.d);
@@ -1316,9 +1323,17 @@ impl<'a> Sqp<'a> {
         let warm = self.qp.polish(&data, step).or_else(|| {
             shortcut::warm_start(&mut self.qp, &data, step, interior, self.set.rho_max)
         });
-        let s = match warm {
+        let plain = QpArgs { c: &c_soc, ..*a };
+        let s = match warm.or_else(|| {
+            shortcuts.plain_form(
+                &mut self.qp,
+                &plain.data(rho, *delta),
+                self.set.rho_max,
+                qp_total,
+            )
+        }) {
             Some(s) => s,
-            None => self.solve_qp(&QpArgs { c: &c_soc, ..*a }, rho, delta, qp_total, observer)?,
+            None => self.solve_qp(&plain, rho, delta, qp_total, observer)?,
         };
         let xt: Vec<f64> = (0..self.n)
             .map(|j| (p.xs[j] + s.d[j]).clamp(xl[j], xu[j]))

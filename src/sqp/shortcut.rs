@@ -134,20 +134,51 @@ impl Shortcuts {
             self.consistent = false;
             return None;
         }
-        let kept = qp.solve_consistent(plain).and_then(|c| {
+        let kept = self.plain(qp, plain, rho_max, qp_total);
+        self.consistent = kept.is_some();
+        self.inconsistent = kept.is_none();
+        kept.map(|c| (c, false))
+    }
+
+    /// The plain form's solution of `q`, kept only where it is the elastic form's (its
+    /// multipliers [`within`] the penalty); multipliers beyond it without slack mark the
+    /// solve degenerate.
+    fn plain(
+        &mut self,
+        qp: &mut ElasticQp,
+        q: &QpData,
+        rho_max: f64,
+        qp_total: &mut usize,
+    ) -> Option<QpSolution> {
+        qp.solve_consistent(q).and_then(|c| {
             *qp_total += c.iterations as usize;
             if !matches!(c.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
                 None
-            } else if within(&c, rho, rho_max) {
+            } else if within(&c, q.rho, rho_max) {
                 Some(c)
             } else {
                 self.degenerate = true;
                 None
             }
-        });
-        self.consistent = kept.is_some();
-        self.inconsistent = kept.is_none();
-        kept.map(|c| (c, false))
+        })
+    }
+
+    /// Another subproblem of this iteration (a second-order correction, the exact Hessian's
+    /// trial) in the plain form, where the last subproblem was consistent and the form has
+    /// not proved degenerate: it costs about a third of the elastic form's solve (lifting
+    /// HS N = 200: 0.47 s against 1.2 s for a correction). `None` where it is not due or not
+    /// kept; the caller then solves the elastic form.
+    pub(super) fn plain_form(
+        &mut self,
+        qp: &mut ElasticQp,
+        q: &QpData,
+        rho_max: f64,
+        qp_total: &mut usize,
+    ) -> Option<QpSolution> {
+        if !((self.consistent && !self.degenerate) || q.rho >= rho_max) {
+            return None;
+        }
+        self.plain(qp, q, rho_max, qp_total)
     }
 
     /// Called once per iteration, before any warm start.
@@ -210,6 +241,42 @@ impl Shortcuts {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// min ½d² + g d  s.t.  1 + d = 0,  |d| ≤ 10: d = −1 whatever g, with the equality's
+    /// multiplier λ = 1 − g.
+    fn solve_with_gradient(sc: &mut Shortcuts, qp: &mut ElasticQp, g: f64) -> Option<QpSolution> {
+        let (cl, cu) = ([0.0], [0.0]);
+        let q = QpData {
+            h: &[1.0],
+            g: &[g],
+            j: &[1.0],
+            c: &[1.0],
+            cl: &cl,
+            cu: &cu,
+            lb: &[-10.0],
+            ub: &[10.0],
+            rho: 10.0,
+            delta: 0.0,
+            tol: 1e-10,
+        };
+        let mut total = 0;
+        sc.plain_form(qp, &q, 1e6, &mut total)
+    }
+
+    #[test]
+    fn the_plain_form_of_another_subproblem_stops_once_its_multipliers_pass_the_penalty() {
+        let mut qp = ElasticQp::new(1, 1, &[(0, 0)], &[(0, 0)], &[0.0], &[0.0]);
+        let mut sc = Shortcuts::new(1);
+        let s = solve_with_gradient(&mut sc, &mut qp, 0.5).expect("λ = 0.5 is within ρ = 10");
+        assert!((s.d[0] + 1.0).abs() < 1e-8 && (s.lambda[0] - 0.5).abs() < 1e-7);
+        // λ = −99 exceeds ρ without any slack: not the elastic form's answer, and degenerate.
+        assert!(solve_with_gradient(&mut sc, &mut qp, 100.0).is_none());
+        assert!(sc.degenerate);
+        assert!(
+            solve_with_gradient(&mut sc, &mut qp, 0.5).is_none(),
+            "not tried again below the largest penalty"
+        );
+    }
 
     #[test]
     fn an_exact_attempt_after_a_shifted_face_backs_off_as_a_failure() {
