@@ -18,7 +18,9 @@
 //! - **Without slacks.** Next, when the last subproblem was consistent (or the penalty is at
 //!   its largest), the subproblem in its plain form: then it is the SQP step at a fraction of
 //!   the elastic form's cost. When Clarabel proves it inconsistent, the next attempt waits for
-//!   an elastic subproblem that needed no slack.
+//!   an elastic subproblem that needed no slack. The SQP's other subproblems that Clarabel
+//!   must solve (a second-order correction, the exact Hessian's trial) take the same form
+//!   first when it is due (`plain_form`).
 //!
 //! Either step is the elastic one only while ρ exceeds its multipliers, so either is kept
 //! only then — except at the largest ρ, where the multipliers of a badly scaled problem can
