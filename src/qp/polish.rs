@@ -554,9 +554,10 @@ struct System {
     values: Vec<f64>,
 }
 
-/// Bitwise equality, a `memcmp`: several times faster than comparing the values one by one,
-/// which `prepare` does for each face over the whole H and J. (It errs only towards a new
-/// factorisation: −0 and +0 differ.)
+/// Bitwise equality, a `memcmp`, which `prepare` makes for each face over the whole H and J:
+/// memory-bound either way, but a third cheaper than comparing the values one by one
+/// (lifting HS N = 200: 1.0 s of the solve instead of 1.5 s). It errs only towards a new
+/// factorisation: −0 and +0 differ.
 fn same_bits(a: &[f64], b: &[f64]) -> bool {
     bytemuck::cast_slice::<f64, u8>(a) == bytemuck::cast_slice::<f64, u8>(b)
 }
