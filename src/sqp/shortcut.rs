@@ -132,26 +132,39 @@ impl Shortcuts {
                 return Some((w, true));
             }
         }
-        if !((self.consistent && !self.degenerate) || rho >= rho_max) {
+        if !self.plain_due(rho, rho_max) {
             self.consistent = false;
             return None;
         }
-        let kept = self.plain(qp, plain, rho_max, qp_total);
+        let kept = self.plain_form(qp, plain, rho_max, qp_total);
         self.consistent = kept.is_some();
         self.inconsistent = kept.is_none();
         kept.map(|c| (c, false))
     }
 
-    /// The plain form's solution of `q`, kept only where it is the elastic form's (its
-    /// multipliers [`within`] the penalty); multipliers beyond it without slack mark the
-    /// solve degenerate.
-    fn plain(
+    /// Whether the plain form is worth trying: the last subproblem was consistent and the
+    /// form has not proved degenerate, or ρ is at its largest.
+    fn plain_due(&self, rho: f64, rho_max: f64) -> bool {
+        (self.consistent && !self.degenerate) || rho >= rho_max
+    }
+
+    /// The plain form's solution of `q` where it is due, kept only where it is the elastic
+    /// form's (its multipliers [`within`] the penalty; multipliers beyond it without slack
+    /// mark the solve degenerate). Besides the step's subproblem, the SQP's others that
+    /// Clarabel must solve (a second-order correction, the exact Hessian's trial) take it:
+    /// it costs about a third of the elastic form's solve (lifting HS N = 200: 0.47 s
+    /// against 1.2 s for a correction). `None` where it is not due or not kept; the caller
+    /// then solves the elastic form.
+    pub(super) fn plain_form(
         &mut self,
         qp: &mut ElasticQp,
         q: &QpData,
         rho_max: f64,
         qp_total: &mut usize,
     ) -> Option<QpSolution> {
+        if !self.plain_due(q.rho, rho_max) {
+            return None;
+        }
         qp.solve_consistent(q).and_then(|c| {
             *qp_total += c.iterations as usize;
             if !matches!(c.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
@@ -163,24 +176,6 @@ impl Shortcuts {
                 None
             }
         })
-    }
-
-    /// Another subproblem of this iteration (a second-order correction, the exact Hessian's
-    /// trial) in the plain form, where the last subproblem was consistent and the form has
-    /// not proved degenerate: it costs about a third of the elastic form's solve (lifting
-    /// HS N = 200: 0.47 s against 1.2 s for a correction). `None` where it is not due or not
-    /// kept; the caller then solves the elastic form.
-    pub(super) fn plain_form(
-        &mut self,
-        qp: &mut ElasticQp,
-        q: &QpData,
-        rho_max: f64,
-        qp_total: &mut usize,
-    ) -> Option<QpSolution> {
-        if !((self.consistent && !self.degenerate) || q.rho >= rho_max) {
-            return None;
-        }
-        self.plain(qp, q, rho_max, qp_total)
     }
 
     /// Called once per iteration, before any warm start.
