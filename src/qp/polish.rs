@@ -51,7 +51,8 @@ const SUPERSET_SIMPLICIAL: (f64, f64) = (1.05, 10.0);
 fn dense_len(dim: usize) -> usize {
     10 * (dim as f64).sqrt() as usize
 }
-/// Largest proximal-point correction, relative to the step, that polishing takes.
+/// Largest proximal-point correction, relative to the step, that a face solve
+/// (`solve_face`: polishing, the blocked face step) takes.
 const PROX_PERTURBATION: f64 = 1e-2;
 /// Blocking constraints a face step may add.
 const MAX_BLOCKS: usize = 20;
@@ -443,7 +444,7 @@ impl ElasticQp {
     ) -> Option<Iterate> {
         let (n, m) = (self.n, self.m);
         let kkt = self.face_kkt.as_mut()?;
-        // (The face's factors are still there: `prepare` finds them and reuses the border.)
+        // (`prepare` finds the face's factors and border as the last solve left them.)
         kkt.prepare(q, active)?;
         let mut full = x.0.clone();
         full.extend(active.iter().map(|a| {
@@ -691,7 +692,9 @@ impl FaceKkt {
         let same_values = self.factored.as_ref().is_some_and(|(h, j, delta)| {
             same_bits(h, q.h) && same_bits(j, q.j) && delta.to_bits() == q.delta.to_bits()
         });
-        if same_values && self.bordered(q, active) {
+        // (The same face again, as the dual active-set method's last proximal pass asks for:
+        // its border stands.)
+        if same_values && (self.is_current(active) || self.bordered(q, active)) {
             return Some(());
         }
         self.factorize_base(q, active)?;
@@ -700,6 +703,17 @@ impl FaceKkt {
             ..Border::default()
         };
         Some(())
+    }
+
+    /// Whether the factors and the border are those of `active`'s face, its constraints in
+    /// the same order (the targets do not enter the matrix).
+    fn is_current(&self, active: &[Active]) -> bool {
+        let b = &self.border;
+        b.slots.len() == active.len()
+            && b.slots.iter().zip(active).all(|(slot, a)| match *slot {
+                Slot::Base(bp) => self.key[bp] == a.index,
+                Slot::Added(i) => b.ids[i] == BorderRow::Added(a.index),
+            })
     }
 
     /// Borders the base to make `active` the face, if it differs by at most `MAX_BORDER`
