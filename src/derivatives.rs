@@ -11,12 +11,8 @@ use num_dual::{Derivative, DualSVec64, DualVec, HyperDualSVec64, HyperDualVec};
 
 /// Directions per Jacobian pass.
 const JK: usize = 8;
-/// Overhead of one Hessian pass, in units of one value of a hyper-dual number (a pass with
-/// `k` directions a side carries `(k + 1)²` of them): the model that picks `k` per function
-/// (lifting, 15 variables with second derivatives: measured 15 % faster with blocks of 5 than
-/// of 4, 20 % slower with 3 and 50 % slower with 8, which the model orders alike except for
-/// 8, left out).
-const PASS_OVERHEAD: usize = 15;
+/// Directions per side of a Hessian pass (a pass gives a `HK × HK` block).
+const HK: usize = 4;
 
 /// A function of a few variables, written once for every scalar type.
 pub trait LocalFunction: Sync {
@@ -84,7 +80,7 @@ pub fn jacobian_columns<F: LocalFunction>(
 /// Variables outside `active` must enter the weighted sum at most linearly (the caller knows
 /// this from the sparsity probe); their Jacobian columns are obtained by cheaper first-order
 /// passes. `pairs` (row-major `n_in²`, from the probe; empty for "any pair") says which second
-/// derivatives can be non-zero: a block of them (`k × k`, the `k` of 3, 4 or 5 that needs the least work) that holds none is not computed
+/// derivatives can be non-zero: a block of `HK × HK` of them that holds none is not computed
 /// (lifting: the torques meet nothing but themselves, a third of the passes).
 #[allow(clippy::too_many_arguments)]
 pub fn jacobian_hessian<F: LocalFunction>(
@@ -113,59 +109,18 @@ pub fn jacobian_hessian<F: LocalFunction>(
     if na == 0 {
         return;
     }
-    // (Any block size gives the same values to rounding: at lifting HS N = 10, 6 of its
-    // 15 304 derivative values differ in the last bit between blocks of 4 and of 5.)
-    let cost = |k: usize| hessian_passes(active, pairs, ni, k) * ((k + 1).pow(2) + PASS_OVERHEAD);
-    let (f3, f4, f5) = (cost(3), cost(4), cost(5));
-    if f5 < f4.min(f3) {
-        hessian_blocks::<F, 5>(f, w, weights, active, pairs, out, jac, hess);
-    } else if f3 < f4 {
-        hessian_blocks::<F, 3>(f, w, weights, active, pairs, out, jac, hess);
-    } else {
-        hessian_blocks::<F, 4>(f, w, weights, active, pairs, out, jac, hess);
-    }
-}
-
-/// The number of `hk × hk` blocks of the Hessian that `jacobian_hessian` computes: the
-/// diagonal ones and those holding a structural pair.
-fn hessian_passes(active: &[usize], pairs: &[bool], ni: usize, hk: usize) -> usize {
-    let chunks: Vec<&[usize]> = active.chunks(hk).collect();
-    let mut passes = 0;
-    for a in 0..chunks.len() {
-        for b in a..chunks.len() {
-            if a == b || structural(chunks[a], chunks[b], pairs, ni) {
-                passes += 1;
-            }
-        }
-    }
-    passes
-}
-
-fn structural(a: &[usize], b: &[usize], pairs: &[bool], ni: usize) -> bool {
-    pairs.is_empty() || a.iter().any(|&i| b.iter().any(|&j| pairs[i * ni + j]))
-}
-
-/// The second-order part of [`jacobian_hessian`] with passes of `HK` directions a side.
-#[allow(clippy::too_many_arguments)]
-fn hessian_blocks<F: LocalFunction, const HK: usize>(
-    f: &F,
-    w: &[f64],
-    weights: &[f64],
-    active: &[usize],
-    pairs: &[bool],
-    out: &mut [f64],
-    jac: &mut [f64],
-    hess: &mut [f64],
-) {
-    let (ni, no, na) = (w.len(), f.n_out(), active.len());
-    type H<const K: usize> = HyperDualSVec64<K, K>;
+    type H = HyperDualSVec64<HK, HK>;
     let chunks: Vec<&[usize]> = active.chunks(HK).collect();
-    let mut wd: Vec<H<HK>> = vec![HyperDualVec::from_re(0.0); ni];
-    let mut od: Vec<H<HK>> = vec![HyperDualVec::from_re(0.0); no];
+    let mut wd: Vec<H> = vec![HyperDualVec::from_re(0.0); ni];
+    let mut od: Vec<H> = vec![HyperDualVec::from_re(0.0); no];
     for a in 0..chunks.len() {
         for b in a..chunks.len() {
             // (Diagonal blocks are always computed: they give the active Jacobian columns.)
-            if a != b && !structural(chunks[a], chunks[b], pairs, ni) {
+            let structural = pairs.is_empty()
+                || chunks[a]
+                    .iter()
+                    .any(|&i| chunks[b].iter().any(|&j| pairs[i * ni + j]));
+            if a != b && !structural {
                 continue;
             }
             for (i, wi) in wd.iter_mut().enumerate() {
@@ -422,49 +377,6 @@ mod tests {
                 assert_eq!(h1[i * 11 + j], h2[a * act.len() + b]);
             }
         }
-    }
-
-    #[test]
-    fn every_block_size_gives_the_same_derivatives() {
-        let w: Vec<f64> = (0..11).map(|i| 0.2 + 0.09 * i as f64).collect();
-        let weights = [0.9, -1.1, 0.4];
-        let all: Vec<usize> = (0..11).collect();
-        let run = |k: usize| {
-            let (mut o, mut j, mut h) = (vec![0.0; 3], vec![0.0; 33], vec![0.0; 121]);
-            match k {
-                3 => {
-                    hessian_blocks::<_, 3>(&Rosen, &w, &weights, &all, &[], &mut o, &mut j, &mut h)
-                }
-                4 => {
-                    hessian_blocks::<_, 4>(&Rosen, &w, &weights, &all, &[], &mut o, &mut j, &mut h)
-                }
-                _ => {
-                    hessian_blocks::<_, 5>(&Rosen, &w, &weights, &all, &[], &mut o, &mut j, &mut h)
-                }
-            }
-            (o, j, h)
-        };
-        let (o4, j4, h4) = run(4);
-        assert!(h4.iter().any(|&v| v != 0.0) && j4.iter().any(|&v| v != 0.0));
-        for k in [3, 5] {
-            let (o, j, h) = run(k);
-            assert_eq!(o, o4, "outputs, blocks of {k}");
-            for (a, b) in j.iter().chain(&h).zip(j4.iter().chain(&h4)) {
-                assert!(
-                    (a - b).abs() <= 1e-14 * b.abs().max(1.0),
-                    "blocks of {k}: {a} vs {b}"
-                );
-            }
-        }
-        // Blocks aligned with three groups of five that do not all meet take fewer passes.
-        let mut pairs = vec![false; 15 * 15];
-        for (i, j) in (0..15).flat_map(|i| (0..15).map(move |j| (i, j))) {
-            pairs[i * 15 + j] = i / 5 == j / 5 || i / 5 + j / 5 == 1;
-        }
-        let active: Vec<usize> = (0..15).collect();
-        assert_eq!(hessian_passes(&active, &pairs, 15, 5), 4);
-        assert_eq!(hessian_passes(&active, &pairs, 15, 4), 8);
-        assert_eq!(hessian_passes(&active, &[], 15, 4), 10);
     }
 
     /// Two groups of variables that meet only within themselves: w0..w3 and w4..w7.
