@@ -1323,17 +1323,19 @@ impl<'a> Sqp<'a> {
         let warm = self.qp.polish(&data, step).or_else(|| {
             shortcut::warm_start(&mut self.qp, &data, step, interior, self.set.rho_max)
         });
-        let plain = QpArgs { c: &c_soc, ..*a };
+        // The correction as Clarabel solves it: in the plain form where that is due, else with
+        // slacks.
+        let correction = QpArgs { c: &c_soc, ..*a };
         let s = match warm.or_else(|| {
             shortcuts.plain_form(
                 &mut self.qp,
-                &plain.data(rho, *delta),
+                &correction.data(rho, *delta),
                 self.set.rho_max,
                 qp_total,
             )
         }) {
             Some(s) => s,
-            None => self.solve_qp(&plain, rho, delta, qp_total, observer)?,
+            None => self.solve_qp(&correction, rho, delta, qp_total, observer)?,
         };
         let xt: Vec<f64> = (0..self.n)
             .map(|j| (p.xs[j] + s.d[j]).clamp(xl[j], xu[j]))
