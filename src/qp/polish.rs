@@ -945,6 +945,9 @@ impl FaceKkt {
                 active.iter().for_each(|a| member[a.index] = true);
             }
             self.system = Some(self.system_of(&member)?);
+            // faer's LU does not resize a numeric part that held a factorisation of another
+            // size.
+            self.numeric = NumericLu::new();
         }
         let sys = self.system.as_mut()?;
         let mut on = vec![false; m + n];
@@ -964,9 +967,10 @@ impl FaceKkt {
         sys.diag_at
             .iter()
             .for_each(|&(at, i)| v[at] += if on[i] { -REG } else { 1.0 });
-        // A fresh numeric part: faer's LU does not resize one that held a factorisation of
-        // another size.
-        self.numeric = NumericLu::new();
+        // In the same system the numeric part of the last base is reused: its storage has the
+        // sizes this factorisation needs, which faer grows supernode by supernode otherwise,
+        // copying as it goes (lifting HS N = 200: 173 of 227 factorisations, and the same
+        // factors).
         let a = SparseColMatRef::new(sys.pattern.as_ref(), &sys.values);
         let mut mem = MemBuffer::new(
             sys.symbolic
