@@ -70,6 +70,7 @@ impl ElasticQp {
         start: &QpSolution,
         interior: bool,
     ) -> Option<QpSolution> {
+        self.new_face_call();
         let (n, m) = (self.n, self.m);
         let floor = if interior {
             let largest = (0..m)

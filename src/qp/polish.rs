@@ -140,6 +140,7 @@ impl ElasticQp {
     /// oscillating midpoint controls of Hermite–Simpson), the passes do not settle and the
     /// interior-point answer stands.
     pub fn polish(&mut self, q: &QpData, sol: &QpSolution) -> Option<QpSolution> {
+        self.new_face_call();
         if sol.s.iter().any(|&s| s > FEAS_TOL) {
             return None;
         }
@@ -185,6 +186,7 @@ impl ElasticQp {
     /// arc to the iteration limit. `q.h` and `q.delta` are not used. `None` if the system
     /// cannot be solved.
     pub fn least_squares_multipliers(&mut self, q: &QpData, tol: f64) -> Option<Vec<f64>> {
+        self.new_face_call();
         let (n, m) = (self.n, self.m);
         let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= tol * b.abs().max(1.0);
         let mut active = Vec::new();
@@ -244,6 +246,7 @@ impl ElasticQp {
     /// along every segment. The multipliers are those of the last face (interpolated when its
     /// minimiser was not reached), inequalities' of the wrong sign set to zero.
     pub fn blocked_face_step(&mut self, q: &QpData, sol: &QpSolution) -> Option<QpSolution> {
+        self.new_face_call();
         if sol.s.iter().any(|&s| s > FEAS_TOL) {
             return None;
         }
@@ -320,6 +323,13 @@ impl ElasticQp {
             iterations: sol.iterations,
             status: SolverStatus::Solved,
         })
+    }
+
+    /// See [`FaceKkt::new_call`].
+    pub(super) fn new_face_call(&mut self) {
+        if let Some(kkt) = &mut self.face_kkt {
+            kkt.new_call();
+        }
     }
 
     pub(super) fn linearised(&self, q: &QpData, d: &[f64]) -> Vec<f64> {
@@ -529,6 +539,11 @@ pub(super) struct FaceKkt {
     /// Position in the base of each active index (rows, then `m + j` for bounds).
     base_pos: Vec<usize>,
     border: Border,
+    /// The addresses and lengths of the H and J values last found equal to `factored`'s, in
+    /// the current call of one of `ElasticQp`'s face methods (see [`FaceKkt::new_call`]):
+    /// while a call borrows its subproblem, values at the same addresses are the same, and
+    /// its many face solves need not compare them again.
+    verified: Option<[usize; 4]>,
 }
 
 /// The KKT matrix `[H + δI, J_Sᵀ; J_S, D]` of a superset S of constraints and bounds: its
@@ -650,7 +665,25 @@ impl FaceKkt {
             factored: None,
             base_pos: vec![usize::MAX; m + n],
             border: Border::default(),
+            verified: None,
         }
+    }
+
+    /// At the start of a call of one of `ElasticQp`'s methods that solve faces (`polish`,
+    /// `blocked_face_step`, `least_squares_multipliers`, `dual_active_set`): between calls,
+    /// other values may come to the same addresses.
+    pub(super) fn new_call(&mut self) {
+        self.verified = None;
+    }
+
+    /// Where `q`'s H and J values are.
+    fn addresses(q: &QpData) -> [usize; 4] {
+        [
+            q.h.as_ptr() as usize,
+            q.h.len(),
+            q.j.as_ptr() as usize,
+            q.j.len(),
+        ]
     }
 
     /// `K x` for the face's KKT matrix without regularisation, from the face systems' entries
@@ -689,9 +722,12 @@ impl FaceKkt {
     /// Makes `active` the current face: a border of the base when it can be, a new base
     /// otherwise. `None` if a factorisation fails.
     fn prepare(&mut self, q: &QpData, active: &[Active]) -> Option<()> {
+        let here = Self::addresses(q);
         let same_values = self.factored.as_ref().is_some_and(|(h, j, delta)| {
-            same_bits(h, q.h) && same_bits(j, q.j) && delta.to_bits() == q.delta.to_bits()
+            delta.to_bits() == q.delta.to_bits()
+                && (self.verified == Some(here) || same_bits(h, q.h) && same_bits(j, q.j))
         });
+        self.verified = same_values.then_some(here);
         // (The same face again, as the dual active-set method's last proximal pass asks for:
         // its border stands.)
         if same_values && (self.is_current(active) || self.bordered(q, active)) {
@@ -915,6 +951,7 @@ impl FaceKkt {
         self.key.iter().for_each(|&i| self.base_pos[i] = usize::MAX);
         self.key.clear();
         self.factored = None;
+        self.verified = None;
         // The simplicial LU's fill grows fast with the superset's zero rows (Goddard
         // trap N = 400: a superset 15 % larger than the face doubled the factorisation
         // time), the supernodal one's slowly.
@@ -991,6 +1028,7 @@ impl FaceKkt {
             .enumerate()
             .for_each(|(p, &i)| self.base_pos[i] = p);
         self.factored = Some((q.h.to_vec(), q.j.to_vec(), q.delta));
+        self.verified = Some(Self::addresses(q));
         Some(())
     }
 
