@@ -527,13 +527,19 @@ impl Problem for Lifting {
     fn path<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], g: &mut [D]) {
         let (q, qd) = x.split_at(5);
         let (qdd, tau) = u.split_at(5);
-        let id = self.chain.inverse_dynamics(q, qd, qdd);
+        // One pass over the chain serves the dynamics and every point.
+        let motion = self.chain.motion(q, qd, qdd);
+        let id = self.chain.inverse_dynamics_of(&motion);
         for j in 0..5 {
             g[j] = tau[j] - id[j];
         }
-        g[ELEVATING] = self.chain.point_velocity(q, qd, WRIST, 0.0)[1];
-        let wrist = self.chain.point(q, WRIST, 0.0);
-        for (i, p) in self.chain.points(q, &self.points).into_iter().enumerate() {
+        g[ELEVATING] = PlanarChain::point_velocity_of(&motion, WRIST, 0.0)[1];
+        let frames: Vec<_> = motion.iter().map(|m| m.frame).collect();
+        let wrist = PlanarChain::points_of(&frames, &[(WRIST, 0.0)])[0];
+        for (i, p) in PlanarChain::points_of(&frames, &self.points)
+            .into_iter()
+            .enumerate()
+        {
             g[6 + i] = self.clearance(p, wrist);
         }
     }

@@ -540,7 +540,13 @@ impl PlanarChain {
     /// for many points on a few segments (collision samples) this is the cost of a few points,
     /// the more so with hyper-dual numbers, whose sine and cosine are dear.
     pub fn points<D: Scalar>(&self, q: &[D], points: &[(usize, f64)]) -> Vec<[D; 2]> {
-        let frames = self.frames(q);
+        Self::points_of(&self.frames(q), points)
+    }
+
+    /// [`points`](Self::points) from the poses of the frames (those of a
+    /// [`motion`](Self::motion), `m.frame`, are the same values): one evaluation of the chain
+    /// then serves the dynamics and every point.
+    pub fn points_of<D: Scalar>(frames: &[Frame<D>], points: &[(usize, f64)]) -> Vec<[D; 2]> {
         let mut axes: Vec<Option<[D; 2]>> = vec![None; frames.len()];
         points
             .iter()
@@ -560,7 +566,17 @@ impl PlanarChain {
         frame: usize,
         offset: f64,
     ) -> [D; 2] {
-        let m = self.motion_impl(q, Some(qd), None)[frame];
+        Self::point_velocity_of(&self.motion_impl(q, Some(qd), None), frame, offset)
+    }
+
+    /// [`point_velocity`](Self::point_velocity) from the chain's [`motion`](Self::motion)
+    /// (whose velocities do not depend on the accelerations).
+    pub fn point_velocity_of<D: Scalar>(
+        motion: &[FrameMotion<D>],
+        frame: usize,
+        offset: f64,
+    ) -> [D; 2] {
+        let m = motion[frame];
         let r = scale(unit(m.frame.phi), c(offset));
         add(m.vel, scale(perp(r), m.omega))
     }
@@ -656,6 +672,12 @@ impl PlanarChain {
         self.rnea(q, Some(qd), Some(qdd), self.gravity).0
     }
 
+    /// [`inverse_dynamics`](Self::inverse_dynamics) from the chain's
+    /// [`motion`](Self::motion) at q, q̇, q̈.
+    pub fn inverse_dynamics_of<D: Scalar>(&self, motion: &[FrameMotion<D>]) -> Vec<D> {
+        self.rnea_of(motion, self.gravity).0
+    }
+
     /// [`inverse_dynamics`](Self::inverse_dynamics) together with the wrench the base exerts
     /// on the chain (the ground reaction for a standing model).
     pub fn inverse_dynamics_with_reaction<D: Scalar>(
@@ -691,7 +713,15 @@ impl PlanarChain {
         qdd: Option<&[D]>,
         gravity: f64,
     ) -> (Vec<D>, BaseWrench<D>) {
-        let motion = self.motion_impl(q, qd, qdd);
+        self.rnea_of(&self.motion_impl(q, qd, qdd), gravity)
+    }
+
+    fn rnea_of<D: Scalar>(
+        &self,
+        motion: &[FrameMotion<D>],
+        gravity: f64,
+    ) -> (Vec<D>, BaseWrench<D>) {
+        assert_eq!(motion.len(), self.rows.len() + 1, "a motion of this chain");
         let z = c::<D>(0.0);
         let mut tau = vec![z; self.dof];
         // Wrench that the parent of frame k must apply to the subtree from frame k on:
@@ -779,6 +809,64 @@ mod tests {
                 "{p:?} vs {expect:?} at frame {frame}, offset {off}"
             );
             assert_eq!(ch.point(&q, frame, off), p);
+        }
+    }
+
+    #[test]
+    fn one_motion_serves_the_dynamics_and_the_points_bit_for_bit() {
+        // With hyper-dual numbers, as the derivative passes evaluate them.
+        use num_dual::HyperDualVec64;
+        type H = HyperDualVec64<nalgebra::Const<2>, nalgebra::Const<2>>;
+        let ch = PlanarChain::new(
+            vec![
+                DhRow::revolute(0.0, 0.0, 0.0, 0.3),
+                DhRow::revolute(PI, 0.8, 0.0, 0.0),
+                DhRow::revolute(0.0, 0.5, 0.0, -0.2),
+            ],
+            vec![
+                Body::new("a", 1, 2.0, 0.4, 0.1),
+                Body::new("b", 2, 1.5, 0.2, 0.05),
+                Body::point_mass("m", 3, 1.0, 0.4),
+            ],
+            9.81,
+        )
+        .unwrap();
+        let seed = |v: f64, k: usize| {
+            let mut e1 = nalgebra::SVector::<f64, 2>::zeros();
+            let mut e2 = nalgebra::SMatrix::<f64, 1, 2>::zeros();
+            e1[k % 2] = 1.0;
+            e2[(k + 1) % 2] = 1.0;
+            H::new(
+                v,
+                num_dual::Derivative::some(e1),
+                num_dual::Derivative::some(e2),
+                num_dual::Derivative::none(),
+            )
+        };
+        let q: Vec<H> = [0.4, -1.1, 2.3]
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| seed(v, k))
+            .collect();
+        let qd: Vec<H> = [0.7, 0.2, -0.9]
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| seed(v, k + 1))
+            .collect();
+        let qdd: Vec<H> = [-1.5, 0.3, 2.0].iter().map(|&v| H::from_re(v)).collect();
+        let pts = [(1, 0.0), (2, 0.25), (3, 0.4), (2, -0.1)];
+        let motion = ch.motion(&q, &qd, &qdd);
+        let frames: Vec<_> = motion.iter().map(|m| m.frame).collect();
+        assert_eq!(
+            ch.inverse_dynamics_of(&motion),
+            ch.inverse_dynamics(&q, &qd, &qdd)
+        );
+        assert_eq!(PlanarChain::points_of(&frames, &pts), ch.points(&q, &pts));
+        for &(frame, offset) in &pts {
+            assert_eq!(
+                PlanarChain::point_velocity_of(&motion, frame, offset),
+                ch.point_velocity(&q, &qd, frame, offset)
+            );
         }
     }
 
