@@ -533,29 +533,36 @@ impl PlanarChain {
 
     /// The point at `offset` along the x axis of `frame`.
     pub fn point<D: Scalar>(&self, q: &[D], frame: usize, offset: f64) -> [D; 2] {
-        self.points(q, &[(frame, offset)])[0]
+        Self::point_of(&self.frames(q), frame, offset)
+    }
+
+    /// [`point`](Self::point) from the poses of the frames.
+    pub fn point_of<D: Scalar>(frames: &[Frame<D>], frame: usize, offset: f64) -> [D; 2] {
+        let f = frames[frame];
+        add(f.origin, scale(unit(f.phi), c(offset)))
     }
 
     /// The points `(frame, offset)`, from one evaluation of the frames and one axis per frame:
     /// for many points on a few segments (collision samples) this is the cost of a few points,
     /// the more so with hyper-dual numbers, whose sine and cosine are dear.
     pub fn points<D: Scalar>(&self, q: &[D], points: &[(usize, f64)]) -> Vec<[D; 2]> {
-        Self::points_of(&self.frames(q), points)
+        Self::points_of(&self.frames(q), points).collect()
     }
 
     /// [`points`](Self::points) from the poses of the frames (those of a
     /// [`motion`](Self::motion), `m.frame`, are the same values): one evaluation of the chain
-    /// then serves the dynamics and every point.
-    pub fn points_of<D: Scalar>(frames: &[Frame<D>], points: &[(usize, f64)]) -> Vec<[D; 2]> {
+    /// then serves the dynamics and every point. One at a time: a caller that uses each
+    /// point once need not store them (with hyper-dual numbers, copying them is dear).
+    pub fn points_of<'a, D: Scalar>(
+        frames: &'a [Frame<D>],
+        points: &'a [(usize, f64)],
+    ) -> impl Iterator<Item = [D; 2]> + 'a {
         let mut axes: Vec<Option<[D; 2]>> = vec![None; frames.len()];
-        points
-            .iter()
-            .map(|&(frame, offset)| {
-                let f = frames[frame];
-                let axis = *axes[frame].get_or_insert_with(|| unit(f.phi));
-                add(f.origin, scale(axis, c(offset)))
-            })
-            .collect()
+        points.iter().map(move |&(frame, offset)| {
+            let f = frames[frame];
+            let axis = *axes[frame].get_or_insert_with(|| unit(f.phi));
+            add(f.origin, scale(axis, c(offset)))
+        })
     }
 
     /// Velocity of the point at `offset` along the x axis of `frame`.
@@ -861,7 +868,10 @@ mod tests {
             ch.inverse_dynamics_of(&motion),
             ch.inverse_dynamics(&q, &qd, &qdd)
         );
-        assert_eq!(PlanarChain::points_of(&frames, &pts), ch.points(&q, &pts));
+        assert_eq!(
+            PlanarChain::points_of(&frames, &pts).collect::<Vec<_>>(),
+            ch.points(&q, &pts)
+        );
         for &(frame, offset) in &pts {
             assert_eq!(
                 PlanarChain::point_velocity_of(&motion, frame, offset),
