@@ -570,10 +570,10 @@ struct System {
     values: Vec<f64>,
 }
 
-/// Bitwise equality, a `memcmp`, which `prepare` makes for each face over the whole H and J:
-/// memory-bound either way, but a third cheaper than comparing the values one by one
-/// (lifting HS N = 200: 1.0 s of the solve instead of 1.5 s). It errs only towards a new
-/// factorisation: −0 and +0 differ.
+/// Bitwise equality, a `memcmp`, which `prepare` makes over the whole H and J once per call
+/// of a face method: memory-bound either way, but a third cheaper than comparing the values
+/// one by one (lifting HS N = 200, when it was made for each face: 1.0 s of the solve instead
+/// of 1.5 s). It errs only towards a new factorisation: −0 and +0 differ.
 fn same_bits(a: &[f64], b: &[f64]) -> bool {
     bytemuck::cast_slice::<f64, u8>(a) == bytemuck::cast_slice::<f64, u8>(b)
 }
