@@ -353,7 +353,11 @@ pub fn collision_points() -> Vec<(usize, f64)> {
 /// Smooth maximum by log-sum-exp, shifted by the largest value for stability.
 pub fn smooth_max<D: Scalar>(a: &[D], k: f64) -> D {
     let m = a.iter().map(|v| v.re()).fold(f64::NEG_INFINITY, f64::max);
-    let s: D = a.iter().map(|&v| ((v - m) * k).exp()).sum();
+    // (Summed in place: an iterator's sum moves every hyper-dual term, which is dear.)
+    let mut s = D::zero();
+    for &v in a {
+        s += ((v - m) * k).exp();
+    }
     s.ln() * (1.0 / k) + m
 }
 // ANCHOR_END: smooth_max
