@@ -202,6 +202,20 @@ pub struct Frame<D> {
     /// The frame's z axis is `z_sign · z₀`; its y axis is `z_sign` times the x axis turned
     /// by +90°.
     pub z_sign: f64,
+    /// The x axis, `(cos φ, sin φ)`: with the pose, once, as every point, body and child
+    /// frame needs it and the sine and cosine of hyper-dual numbers are dear.
+    pub axis: [D; 2],
+}
+
+impl<D: Scalar> Frame<D> {
+    fn new(origin: [D; 2], phi: D, z_sign: f64) -> Self {
+        Frame {
+            origin,
+            phi,
+            z_sign,
+            axis: unit(phi),
+        }
+    }
 }
 
 /// Pose, velocity and acceleration of one frame, all in the base frame.
@@ -427,21 +441,13 @@ impl PlanarChain {
         self.check("q", q);
         let z = c::<D>(0.0);
         let mut out = Vec::with_capacity(self.rows.len() + 1);
-        let mut prev = Frame {
-            origin: [z, z],
-            phi: z,
-            z_sign: 1.0,
-        };
+        let mut prev = Frame::new([z, z], z, 1.0);
         out.push(prev);
         for r in 0..self.rows.len() {
             let s = self.z_signs[r + 1];
             // RotX leaves the x axis alone, so TransX moves along the previous x axis.
-            let origin = add(prev.origin, scale(unit(prev.phi), c(self.rows[r].a)));
-            prev = Frame {
-                origin,
-                phi: prev.phi + self.theta(r, q) * s,
-                z_sign: s,
-            };
+            let origin = add(prev.origin, scale(prev.axis, c(self.rows[r].a)));
+            prev = Frame::new(origin, prev.phi + self.theta(r, q) * s, s);
             out.push(prev);
         }
         out
@@ -482,11 +488,7 @@ impl PlanarChain {
         let z = c::<D>(0.0);
         let mut out = Vec::with_capacity(self.rows.len() + 1);
         let mut prev = FrameMotion {
-            frame: Frame {
-                origin: [z, z],
-                phi: z,
-                z_sign: 1.0,
-            },
+            frame: Frame::new([z, z], z, 1.0),
             omega: z,
             omega_dot: z,
             vel: [z, z],
@@ -495,7 +497,7 @@ impl PlanarChain {
         out.push(prev);
         for r in 0..self.rows.len() {
             let s = self.z_signs[r + 1];
-            let arm = scale(unit(prev.frame.phi), c(self.rows[r].a));
+            let arm = scale(prev.frame.axis, c(self.rows[r].a));
             let (mut omega, mut omega_dot) = (prev.omega, prev.omega_dot);
             if let Some(j) = self.joint_of_row[r] {
                 if let Some(v) = qd {
@@ -511,11 +513,11 @@ impl PlanarChain {
                 scale(arm, prev.omega * prev.omega),
             );
             prev = FrameMotion {
-                frame: Frame {
-                    origin: add(prev.frame.origin, arm),
-                    phi: prev.frame.phi + self.theta(r, q) * s,
-                    z_sign: s,
-                },
+                frame: Frame::new(
+                    add(prev.frame.origin, arm),
+                    prev.frame.phi + self.theta(r, q) * s,
+                    s,
+                ),
                 omega,
                 omega_dot,
                 vel,
@@ -539,7 +541,7 @@ impl PlanarChain {
     /// [`point`](Self::point) from the poses of the frames.
     pub fn point_of<D: Scalar>(frames: &[Frame<D>], frame: usize, offset: f64) -> [D; 2] {
         let f = frames[frame];
-        add(f.origin, scale(unit(f.phi), c(offset)))
+        add(f.origin, scale(f.axis, c(offset)))
     }
 
     /// The points `(frame, offset)`, from one evaluation of the frames and one axis per frame:
@@ -557,11 +559,9 @@ impl PlanarChain {
         frames: &'a [Frame<D>],
         points: &'a [(usize, f64)],
     ) -> impl Iterator<Item = [D; 2]> + 'a {
-        let mut axes: Vec<Option<[D; 2]>> = vec![None; frames.len()];
         points.iter().map(move |&(frame, offset)| {
-            let f = frames[frame];
-            let axis = *axes[frame].get_or_insert_with(|| unit(f.phi));
-            add(f.origin, scale(axis, c(offset)))
+            let f = &frames[frame];
+            add(f.origin, scale(f.axis, c(offset)))
         })
     }
 
@@ -584,7 +584,7 @@ impl PlanarChain {
         offset: f64,
     ) -> [D; 2] {
         let m = motion[frame];
-        let r = scale(unit(m.frame.phi), c(offset));
+        let r = scale(m.frame.axis, c(offset));
         add(m.vel, scale(perp(r), m.omega))
     }
 
@@ -606,7 +606,7 @@ impl PlanarChain {
     pub fn point_jacobian<D: Scalar>(&self, q: &[D], frame: usize, offset: f64) -> [Vec<D>; 2] {
         let frames = self.frames(q);
         let f = frames[frame];
-        let p = add(f.origin, scale(unit(f.phi), c(offset)));
+        let p = add(f.origin, scale(f.axis, c(offset)));
         let z = c::<D>(0.0);
         let mut jac = [vec![z; self.dof], vec![z; self.dof]];
         for (r, joint) in self.joint_of_row.iter().enumerate() {
@@ -634,7 +634,7 @@ impl PlanarChain {
         let (mut acc, mut mass) = ([z, z], 0.0);
         for b in self.bodies.iter().filter(|b| include(b)) {
             let f = frames[b.frame];
-            let p = add(f.origin, scale(unit(f.phi), c(b.com)));
+            let p = add(f.origin, scale(f.axis, c(b.com)));
             acc = add(acc, scale(p, c(b.mass)));
             mass += b.mass;
         }
@@ -654,7 +654,7 @@ impl PlanarChain {
         let mut t = c::<D>(0.0);
         for b in self.bodies.iter().filter(|b| b.load == LoadModel::Dynamic) {
             let m = &motion[b.frame];
-            let r = scale(unit(m.frame.phi), c(b.com));
+            let r = scale(m.frame.axis, c(b.com));
             let v = add(m.vel, scale(perp(r), m.omega));
             t += (v[0] * v[0] + v[1] * v[1]) * (0.5 * b.mass)
                 + m.omega * m.omega * (0.5 * b.inertia);
@@ -744,7 +744,7 @@ impl PlanarChain {
             }
             for &b in &self.by_frame[k] {
                 let body = &self.bodies[b];
-                let r = scale(unit(m.frame.phi), c(body.com));
+                let r = scale(m.frame.axis, c(body.com));
                 // Force and moment about the COM the chain must supply: d'Alembert with
                 // gravity as a support load m·g·ŷ.
                 let (f, n) = match body.load {
@@ -775,7 +775,7 @@ impl PlanarChain {
 /// Acceleration of the point at `offset` along a frame's x axis.
 #[inline]
 fn body_acc<D: Scalar>(m: &FrameMotion<D>, offset: f64) -> [D; 2] {
-    let r = scale(unit(m.frame.phi), c(offset));
+    let r = scale(m.frame.axis, c(offset));
     sub(
         add(m.acc, scale(perp(r), m.omega_dot)),
         scale(r, m.omega * m.omega),
