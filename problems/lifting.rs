@@ -538,9 +538,8 @@ impl Problem for Lifting {
             g[j] = tau[j] - id[j];
         }
         g[ELEVATING] = PlanarChain::point_velocity_of(&motion, WRIST, 0.0)[1];
-        let frames: Vec<_> = motion.iter().map(|m| m.frame).collect();
-        let wrist = PlanarChain::point_of(&frames, WRIST, 0.0);
-        for (i, p) in PlanarChain::points_of(&frames, &self.points).enumerate() {
+        let wrist = PlanarChain::point_of(&motion, WRIST, 0.0);
+        for (i, p) in PlanarChain::points_of(&motion, &self.points).enumerate() {
             g[6 + i] = self.clearance(p, wrist);
         }
     }

@@ -218,6 +218,14 @@ impl<D: Scalar> Frame<D> {
     }
 }
 
+/// So that the point queries take the poses of [`frames`](PlanarChain::frames) and those of a
+/// [`motion`](PlanarChain::motion) alike.
+impl<D> AsRef<Frame<D>> for Frame<D> {
+    fn as_ref(&self) -> &Frame<D> {
+        self
+    }
+}
+
 /// Pose, velocity and acceleration of one frame, all in the base frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrameMotion<D> {
@@ -230,6 +238,12 @@ pub struct FrameMotion<D> {
     pub vel: [D; 2],
     /// Acceleration of the origin, gravity not included (m/s²).
     pub acc: [D; 2],
+}
+
+impl<D> AsRef<Frame<D>> for FrameMotion<D> {
+    fn as_ref(&self) -> &Frame<D> {
+        &self.frame
+    }
 }
 
 /// The force and moment the base exerts on the chain (through the first joint).
@@ -538,31 +552,35 @@ impl PlanarChain {
         Self::point_of(&self.frames(q), frame, offset)
     }
 
-    /// [`point`](Self::point) from the poses of the frames.
-    pub fn point_of<D: Scalar>(frames: &[Frame<D>], frame: usize, offset: f64) -> [D; 2] {
-        let f = frames[frame];
+    /// [`point`](Self::point) from the poses of the frames (those of
+    /// [`frames`](Self::frames) or of a [`motion`](Self::motion), the same values): one
+    /// evaluation of the chain then serves the dynamics and every point.
+    pub fn point_of<D: Scalar>(
+        frames: &[impl AsRef<Frame<D>>],
+        frame: usize,
+        offset: f64,
+    ) -> [D; 2] {
+        let f = frames[frame].as_ref();
         add(f.origin, scale(f.axis, c(offset)))
     }
 
-    /// The points `(frame, offset)`, from one evaluation of the frames and one axis per frame:
+    /// The points `(frame, offset)`, from one evaluation of the frames (each with its axis):
     /// for many points on a few segments (collision samples) this is the cost of a few points,
     /// the more so with hyper-dual numbers, whose sine and cosine are dear.
     pub fn points<D: Scalar>(&self, q: &[D], points: &[(usize, f64)]) -> Vec<[D; 2]> {
         Self::points_of(&self.frames(q), points).collect()
     }
 
-    /// [`points`](Self::points) from the poses of the frames (those of a
-    /// [`motion`](Self::motion), `m.frame`, are the same values): one evaluation of the chain
-    /// then serves the dynamics and every point. One at a time: a caller that uses each
-    /// point once need not store them (with hyper-dual numbers, copying them is dear).
-    pub fn points_of<'a, D: Scalar>(
-        frames: &'a [Frame<D>],
+    /// [`points`](Self::points) from the poses of the frames, as
+    /// [`point_of`](Self::point_of). One at a time: a caller that uses each point once need
+    /// not store them (with hyper-dual numbers, copying them is dear).
+    pub fn points_of<'a, D: Scalar, F: AsRef<Frame<D>>>(
+        frames: &'a [F],
         points: &'a [(usize, f64)],
     ) -> impl Iterator<Item = [D; 2]> + 'a {
-        points.iter().map(move |&(frame, offset)| {
-            let f = &frames[frame];
-            add(f.origin, scale(f.axis, c(offset)))
-        })
+        points
+            .iter()
+            .map(move |&(frame, offset)| Self::point_of(frames, frame, offset))
     }
 
     /// Velocity of the point at `offset` along the x axis of `frame`.
@@ -863,13 +881,12 @@ mod tests {
         let qdd: Vec<H> = [-1.5, 0.3, 2.0].iter().map(|&v| H::from_re(v)).collect();
         let pts = [(1, 0.0), (2, 0.25), (3, 0.4), (2, -0.1)];
         let motion = ch.motion(&q, &qd, &qdd);
-        let frames: Vec<_> = motion.iter().map(|m| m.frame).collect();
         assert_eq!(
             ch.inverse_dynamics_of(&motion),
             ch.inverse_dynamics(&q, &qd, &qdd)
         );
         assert_eq!(
-            PlanarChain::points_of(&frames, &pts).collect::<Vec<_>>(),
+            PlanarChain::points_of(&motion, &pts).collect::<Vec<_>>(),
             ch.points(&q, &pts)
         );
         for &(frame, offset) in &pts {
