@@ -6,6 +6,7 @@
 //! (c) an infeasible NLP: `Infeasible`, with the violated constraint named;
 //! (d) an NLP undefined in part of the space: the line search shortens the step;
 //! (e) the iteration limit: `IterationLimit` with the last iterate;
+//! (f) a stationary point just off its constraints: projected onto them, converged at once;
 //! and bound multipliers' signs, redundant equalities, and a guard against a former defect
 //! of the reported bound multipliers.
 
@@ -587,4 +588,30 @@ fn an_exact_hessian_indefinite_off_the_face_is_used_without_an_interior_point_so
         assert!(h.exact_hessian, "{:?}", r.history);
         assert_eq!(h.qp_iterations, 0, "{:?}", r.history);
     }
+}
+
+/// min x₁² s.t. x₀² + x₁² = 1 from (1 + 1e-7, 0): stationary (∇f = 0) and violated by
+/// 2e-7, between the tolerance and the acceptable one. The shortest step onto the
+/// linearised circle, x₀ → 1 + O(1e-14), ends the solve there, with no subproblem.
+#[test]
+fn a_stationary_point_just_off_the_constraints_is_projected_onto_them() {
+    let nlp = Dense::new(
+        (vec![-INF, -INF], vec![INF, INF]),
+        (vec![1.0], vec![1.0]),
+        vec![1.0 + 1e-7, 0.0],
+        vec!["x0^2 + x1^2 = 1"],
+        |x| x[1] * x[1],
+        |x| vec![0.0, 2.0 * x[1]],
+        |x| vec![x[0] * x[0] + x[1] * x[1]],
+        |x| vec![2.0 * x[0], 2.0 * x[1]],
+        |_, s, l| vec![2.0 * l[0], 0.0, 0.0, 2.0 * s + 2.0 * l[0]],
+    );
+    let r = sqp::solve(&nlp, &quiet(), &mut Silent);
+    assert_eq!(r.status, SqpStatus::Converged, "{}", show(&r));
+    assert_eq!((r.iterations, r.qp_iterations), (0, 0), "{}", show(&r));
+    assert!(
+        (r.x[0] - 1.0).abs() < 1e-12 && r.x[1] == 0.0,
+        "{}",
+        show(&r)
+    );
 }

@@ -37,6 +37,12 @@ const REG: f64 = 1e-12;
 /// side. One solve of lifting's faces mostly leaves 1e-14 to 1e-13: refining that further took
 /// 40 % of the face solves (lifting HS N = 50).
 const REFINE_TOL: f64 = 1e-12;
+/// A face solution is kept only with a residual this small, relative to the right-hand side.
+const FACE_RESIDUAL: f64 = 1e-10;
+/// The same for the feasibility projection, which is kept only if the point it reaches is a
+/// KKT point: there the face is that of a stationary point, often degenerate (Goddard's
+/// singular arc: refinement stalls at 2e-8), and a less accurate step still does.
+const PROJECTION_RESIDUAL: f64 = 1e-6;
 /// Most constraints a face may differ from the factorised one by and still be solved with its
 /// factors (a bordered solve costs one base solve per constraint).
 const MAX_BORDER: usize = 32;
@@ -238,6 +244,45 @@ impl ElasticQp {
         Some(lambda)
     }
 
+    /// The shortest step onto the linearisation, at the point of `q`, of its equality rows
+    /// and of the rows it violates, each at its bound: a Newton step for feasibility alone,
+    /// which moves a point as little as the constraints allow. (Not onto the rows and bounds
+    /// merely near theirs: at a stationary point of a singular arc they make the face
+    /// degenerate, and the step then spoils the stationarity.) The variables' bounds are not
+    /// imposed; `q.g`, `q.h`, `q.delta`, `q.lb` and `q.ub` are not used. `None` if the system
+    /// cannot be solved.
+    pub fn projection(&mut self, q: &QpData) -> Option<Vec<f64>> {
+        self.new_face_call();
+        let active: Vec<Active> = (0..self.m)
+            .filter_map(|i| {
+                let (side, target) = if q.cl[i] == q.cu[i] {
+                    (Side::Equal, q.cl[i])
+                } else if q.c[i] > q.cu[i] {
+                    (Side::Upper, q.cu[i])
+                } else if q.c[i] < q.cl[i] {
+                    (Side::Lower, q.cl[i])
+                } else {
+                    return None;
+                };
+                Some(Active {
+                    index: i,
+                    target,
+                    side,
+                })
+            })
+            .collect();
+        let zeros = vec![0.0; self.hess.len()];
+        let g = vec![0.0; self.n];
+        let unit = QpData {
+            h: &zeros,
+            g: &g,
+            delta: 1.0,
+            ..*q
+        };
+        let (d, _, _) = self.face_solution_within(&unit, &active, false, PROJECTION_RESIDUAL)?;
+        Some(d)
+    }
+
     /// From `sol`, a KKT point of another subproblem with the same constraints (the clamped
     /// one), the minimiser of `q` on `sol`'s face and on the constraints that block the way
     /// to it: a primal active-set method that adds each blocking constraint (by the ratio
@@ -394,6 +439,17 @@ impl ElasticQp {
         active: &[Active],
         proximal: bool,
     ) -> Option<Iterate> {
+        self.face_solution_within(q, active, proximal, FACE_RESIDUAL)
+    }
+
+    /// [`Self::face_solution`], kept with a relative residual up to `max_residual`.
+    fn face_solution_within(
+        &mut self,
+        q: &QpData,
+        active: &[Active],
+        proximal: bool,
+        max_residual: f64,
+    ) -> Option<Iterate> {
         let (n, m) = (self.n, self.m);
         let dim = n + active.len();
         let kkt = self
@@ -435,7 +491,7 @@ impl ElasticQp {
             x.iter_mut().zip(&r).for_each(|(x, r)| *x += r);
             passes += 1;
         };
-        if rmax.is_nan() || rmax > 1e-10 * scale {
+        if rmax.is_nan() || rmax > max_residual * scale {
             return None;
         }
         if proximal {
@@ -1168,6 +1224,34 @@ mod tests {
             let lambda = qp.least_squares_multipliers(&q, 1e-9).unwrap();
             assert!((lambda[0] - lambda0).abs() < 1e-10, "{lambda:?}");
             assert_eq!((lambda[1], lambda[2]), (0.0, 0.0));
+        }
+    }
+
+    #[test]
+    fn the_projection_is_the_shortest_step_onto_the_equalities_and_violated_rows() {
+        // Rows: d0 + d1 = 1 (at 0.8: 0.2 short), d0 ≤ 0.5 and d1 ≤ 5 (inactive). With the
+        // second row within its bound only the equality counts: d = (0.1, 0.1). Past its
+        // bound (0.6) it joins at 0.5: d0 = −0.1, then d1 = 0.3.
+        let jac = [(0, 0), (0, 1), (1, 0), (2, 1)];
+        let (cl, cu) = ([1.0, f64::NEG_INFINITY, f64::NEG_INFINITY], [1.0, 0.5, 5.0]);
+        let mut qp = ElasticQp::new(2, 3, &[(0, 0), (1, 1)], &jac, &cl, &cu);
+        for (c1, expected) in [(0.4, [0.1, 0.1]), (0.6, [-0.1, 0.3])] {
+            let c = [0.8, c1, 1.0];
+            let q = data(
+                &[7.0; 2],
+                &[3.0, -4.0],
+                &[1.0; 4],
+                &c,
+                &cl,
+                &cu,
+                &[-1.0; 2],
+                &[1.0; 2],
+            );
+            let d = qp.projection(&q).unwrap();
+            assert!(
+                d.iter().zip(&expected).all(|(a, b)| (a - b).abs() < 1e-12),
+                "{d:?}"
+            );
         }
     }
 

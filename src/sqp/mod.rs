@@ -310,6 +310,34 @@ impl<'a> Sqp<'a> {
         (ymax <= MAX_INITIAL_MULTIPLIER).then_some(lam)
     }
 
+    /// `p` moved by the shortest step onto its linearised equalities and violated
+    /// constraints (the QP module's `projection`), within the bounds, and evaluated with the
+    /// multipliers `lam`; `None` if the step cannot be made or evaluated.
+    fn projected(
+        &mut self,
+        p: &Point,
+        lam: &[f64],
+        (xl, xu, cl, cu): &(Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>),
+    ) -> Option<Point> {
+        let jv = self.scaled_jac(p);
+        let args = QpArgs {
+            h: &[],
+            g: &[],
+            j: &jv,
+            c: &p.c,
+            cl,
+            cu,
+            lb: xl,
+            ub: xu,
+            tol: self.set.tol,
+        };
+        let d = self.qp.projection(&args.data(self.set.rho_init, 0.0))?;
+        let xs = (0..self.n)
+            .map(|j| (p.xs[j] + d[j]).clamp(xl[j], xu[j]))
+            .collect();
+        self.eval_point(xs, lam).ok()
+    }
+
     fn new(nlp: &'a dyn Nlp, set: &'a SqpSettings) -> Self {
         let (n, m) = (nlp.n(), nlp.m());
         let (xl, xu) = nlp.variable_bounds();
@@ -594,6 +622,24 @@ impl<'a> Sqp<'a> {
         let mut shortcuts = Shortcuts::new(self.n);
         loop {
             kkt = self.kkt(&p, &lam, &z, &bounds);
+            // Stationary to tolerance and all but feasible: the shortest step onto the
+            // linearised constraints removes the violation to second order and moves the
+            // point too little to spoil its stationarity. It ends the solve when it reaches a
+            // KKT point. Goddard's singular arc needs it: there, a point violated by 2.5e-8
+            // was followed by a step to 2e-11 that left a dual residual of 3e-5 (the step's
+            // polishing had ended on a neighbouring face), and 15 iterations later the solve
+            // ended Acceptable where the projection converges at once.
+            if kkt.primal > self.set.tol
+                && kkt.primal <= self.set.acceptable_tol
+                && kkt.dual <= self.set.tol
+                && kkt.complementarity <= self.set.tol
+                && let Some(np) = self.projected(&p, &lam, &bounds)
+            {
+                let k = self.kkt(&np, &lam, &z, &bounds);
+                if k.max() <= self.set.tol {
+                    (p, kkt) = (np, k);
+                }
+            }
             let log = IterationLog {
                 iter,
                 objective: p.f / self.sc.wf,
