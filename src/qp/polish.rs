@@ -156,12 +156,14 @@ impl ElasticQp {
         for _ in 0..MAX_PASSES {
             let active = self.predicted_active(q, &d, &lambda, &z);
             if let Some(l) = &last {
-                // Passes that settle change fewer constraints each time. Growing changes
-                // beyond a border's size mean a face step far past the subproblem's
-                // solution (lifting HS N = 100: thousands of constraints by the third pass,
-                // each such face a large factorisation): give up at once.
+                // Passes that settle change fewer constraints each time, and few: a change
+                // beyond a border's size, at the first pass or growing, means a face step far
+                // past the subproblem's solution, and each such face a new factorisation
+                // (lifting HS N = 100: thousands of constraints by the third pass; N = 200:
+                // 24 of the exact Hessian's 37 failed face steps began with one, none of the
+                // 16 that settled, which changed 11 at most): give up at once.
                 let change = changed(l, &active);
-                if change > last_change && change > MAX_BORDER {
+                if change > MAX_BORDER && (last_change == usize::MAX || change > last_change) {
                     return None;
                 }
                 last_change = change;
