@@ -64,6 +64,10 @@ pub struct Convexifier {
     check: Pattern,
     symbolic: Option<SymbolicLlt<usize>>,
     mu: f64,
+    /// Failures of [`Convexifier::values`]' convexity test in a row (at most
+    /// [`MAX_LADDER_WAIT`]), and the calls left before the next test.
+    ladder_fails: u32,
+    ladder_wait: u32,
     /// The δ of the last [`Convexifier::face`].
     face_delta: f64,
     /// Weight of each row in the augmented term of the last [`Convexifier::values`].
@@ -119,6 +123,8 @@ impl Convexifier {
             check,
             symbolic,
             mu: 1.0,
+            ladder_fails: 0,
+            ladder_wait: 0,
             face_delta: 0.0,
             weight: vec![0.0; m],
         }
@@ -214,9 +220,27 @@ impl Convexifier {
             v.extend(jtj.iter().map(|x| mu * x));
             v
         };
-        if let Some(k) = first_true(ladder.len(), |k| {
-            self.is_positive_definite(&with_mu(ladder[k]), prox)
-        }) {
+        // After k failed tests in a row the next k calls skip it (up to MAX_LADDER_WAIT): where
+        // the Hessian stays indefinite on the equalities (lifting: 79 of N = 200's 80
+        // iterations) each test is two Cholesky factorisations that prove nothing.
+        let due = self.ladder_wait == 0;
+        self.ladder_wait = self.ladder_wait.saturating_sub(1);
+        let passed = due
+            .then(|| {
+                first_true(ladder.len(), |k| {
+                    self.is_positive_definite(&with_mu(ladder[k]), prox)
+                })
+            })
+            .flatten();
+        if due {
+            self.ladder_fails = if passed.is_some() {
+                0
+            } else {
+                (self.ladder_fails + 1).min(MAX_LADDER_WAIT)
+            };
+            self.ladder_wait = self.ladder_fails;
+        }
+        if let Some(k) = passed {
             let mu = ladder[k];
             let passed = with_mu(mu);
             self.mu = (mu * 0.5).max(1e-2);
@@ -323,6 +347,9 @@ impl Convexifier {
         (v, Convexity::Clamped)
     }
 }
+
+/// Longest wait between convexity tests of [`Convexifier::values`] after failures.
+const MAX_LADDER_WAIT: u32 = 4;
 
 /// The weight of the face's augmented term in [`Convexifier::face`]'s test.
 const FACE_MU: f64 = 1e6;
@@ -504,5 +531,39 @@ mod exact_tests {
         assert_eq!(v.len(), c.entries.len());
         // The gradient gains μ Jᵀ r.
         assert!(g[1] > 0.0 && g[0] == 0.0);
+    }
+
+    #[test]
+    fn after_failed_convexity_tests_the_next_ones_wait() {
+        // H = diag(−1, 0) with no equality row is indefinite whatever μ; diag(1, 1) passes.
+        // After k failures in a row the next k calls report Unverified untested.
+        let el = vec![vec![0, 1]];
+        let mut c = Convexifier::new(2, 0, &el, &[]);
+        let values = |c: &mut Convexifier, h: [f64; 4]| {
+            let exact = element_values(&el, &[h.to_vec()], &[1.0, 1.0], None);
+            c.values(&exact, &[], &[], &[false, false], 1e-10, &mut [0.0, 0.0])
+                .1
+        };
+        let (bad, good) = ([-1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 1.0]);
+        assert!(matches!(values(&mut c, bad), Convexity::Unverified(_)));
+        assert!(
+            matches!(values(&mut c, good), Convexity::Unverified(_)),
+            "waits one call"
+        );
+        assert!(
+            matches!(values(&mut c, good), Convexity::Exact(_)),
+            "tested again"
+        );
+        // A failure, a call that waits, a second failure.
+        for _ in 0..3 {
+            assert!(matches!(values(&mut c, bad), Convexity::Unverified(_)));
+        }
+        for k in 0..2 {
+            assert!(
+                matches!(values(&mut c, good), Convexity::Unverified(_)),
+                "waits two calls after two failures ({k})"
+            );
+        }
+        assert!(matches!(values(&mut c, good), Convexity::Exact(_)));
     }
 }
