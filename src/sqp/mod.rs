@@ -311,8 +311,9 @@ impl<'a> Sqp<'a> {
     }
 
     /// `p` moved by the shortest step onto its linearised equalities and violated
-    /// constraints (the QP module's `projection`), within the bounds, and evaluated with the
-    /// multipliers `lam`; `None` if the step cannot be made or evaluated.
+    /// constraints (the QP module's `projection`, which does not use the bounds passed to
+    /// it), clamped to the bounds, and evaluated with the multipliers `lam`; `None` if the
+    /// step cannot be made or evaluated.
     fn projected(
         &mut self,
         p: &Point,
@@ -625,10 +626,10 @@ impl<'a> Sqp<'a> {
             // Stationary to tolerance and all but feasible: the shortest step onto the
             // linearised constraints removes the violation to second order and moves the
             // point too little to spoil its stationarity. It ends the solve when it reaches a
-            // KKT point. Goddard's singular arc needs it: there, a point violated by 2.5e-8
-            // was followed by a step to 2e-11 that left a dual residual of 3e-5 (the step's
-            // polishing had ended on a neighbouring face), and 15 iterations later the solve
-            // ended Acceptable where the projection converges at once.
+            // KKT point. Goddard's singular arc needs it: there, once the face steps rounded
+            // differently (polishing that gives up at its first pass), a point violated by
+            // 2.5e-8 was followed by a step to 2e-11 that left a dual residual of 3e-5, and
+            // 15 iterations later the solve ended Acceptable; projected, it converges at once.
             if kkt.primal > self.set.tol
                 && kkt.primal <= self.set.acceptable_tol
                 && kkt.dual <= self.set.tol
