@@ -203,8 +203,9 @@ pub struct Frame<D> {
     /// by +90°.
     pub z_sign: f64,
     /// The x axis, `(cos φ, sin φ)`: with the pose, once, as every point, body and child
-    /// frame needs it and the sine and cosine of hyper-dual numbers are dear.
-    pub axis: [D; 2],
+    /// frame needs it and the sine and cosine of hyper-dual numbers are dear. (Private, so
+    /// that no frame is built with an axis that is not its φ's.)
+    axis: [D; 2],
 }
 
 impl<D: Scalar> Frame<D> {
@@ -623,8 +624,7 @@ impl PlanarChain {
     /// `[x row, y row]`.
     pub fn point_jacobian<D: Scalar>(&self, q: &[D], frame: usize, offset: f64) -> [Vec<D>; 2] {
         let frames = self.frames(q);
-        let f = frames[frame];
-        let p = add(f.origin, scale(f.axis, c(offset)));
+        let p = Self::point_of(&frames, frame, offset);
         let z = c::<D>(0.0);
         let mut jac = [vec![z; self.dof], vec![z; self.dof]];
         for (r, joint) in self.joint_of_row.iter().enumerate() {
@@ -651,8 +651,7 @@ impl PlanarChain {
         let z = c::<D>(0.0);
         let (mut acc, mut mass) = ([z, z], 0.0);
         for b in self.bodies.iter().filter(|b| include(b)) {
-            let f = frames[b.frame];
-            let p = add(f.origin, scale(f.axis, c(b.com)));
+            let p = Self::point_of(&frames, b.frame, b.com);
             acc = add(acc, scale(p, c(b.mass)));
             mass += b.mass;
         }
@@ -671,11 +670,9 @@ impl PlanarChain {
         let motion = self.motion_impl(q, Some(qd), None);
         let mut t = c::<D>(0.0);
         for b in self.bodies.iter().filter(|b| b.load == LoadModel::Dynamic) {
-            let m = &motion[b.frame];
-            let r = scale(m.frame.axis, c(b.com));
-            let v = add(m.vel, scale(perp(r), m.omega));
-            t += (v[0] * v[0] + v[1] * v[1]) * (0.5 * b.mass)
-                + m.omega * m.omega * (0.5 * b.inertia);
+            let v = Self::point_velocity_of(&motion, b.frame, b.com);
+            let omega = motion[b.frame].omega;
+            t += (v[0] * v[0] + v[1] * v[1]) * (0.5 * b.mass) + omega * omega * (0.5 * b.inertia);
         }
         t
     }
@@ -685,8 +682,7 @@ impl PlanarChain {
         let frames = self.frames(q);
         let mut v = c::<D>(0.0);
         for b in &self.bodies {
-            let f = frames[b.frame];
-            v += (f.origin[1] + f.phi.sin() * b.com) * (b.mass * self.gravity);
+            v += Self::point_of(&frames, b.frame, b.com)[1] * (b.mass * self.gravity);
         }
         v
     }

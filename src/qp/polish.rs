@@ -230,13 +230,7 @@ impl ElasticQp {
                 side,
             });
         }
-        let zeros = vec![0.0; self.hess.len()];
-        let unit = QpData {
-            h: &zeros,
-            delta: 1.0,
-            ..*q
-        };
-        let (_, mut lambda, _) = self.face_solution(&unit, &active, false)?;
+        let (_, mut lambda, _) = self.unit_face(q, q.g, &active, FACE_RESIDUAL)?;
         for a in active
             .iter()
             .filter(|a| a.index < m && a.side != Side::Equal)
@@ -273,16 +267,27 @@ impl ElasticQp {
                 })
             })
             .collect();
+        let (d, _, _) = self.unit_face(q, &vec![0.0; self.n], &active, PROJECTION_RESIDUAL)?;
+        Some(d)
+    }
+
+    /// The solution of `active`'s face of `q` with H = I (`q.h` and `q.delta` replaced) and
+    /// the gradient `g`, kept with a relative residual up to `max_residual`.
+    fn unit_face(
+        &mut self,
+        q: &QpData,
+        g: &[f64],
+        active: &[Active],
+        max_residual: f64,
+    ) -> Option<Iterate> {
         let zeros = vec![0.0; self.hess.len()];
-        let g = vec![0.0; self.n];
         let unit = QpData {
             h: &zeros,
-            g: &g,
+            g,
             delta: 1.0,
             ..*q
         };
-        let (d, _, _) = self.face_solution_within(&unit, &active, false, PROJECTION_RESIDUAL)?;
-        Some(d)
+        self.face_solution_within(&unit, active, false, max_residual)
     }
 
     /// From `sol`, a KKT point of another subproblem with the same constraints (the clamped
@@ -728,8 +733,8 @@ impl FaceKkt {
     }
 
     /// At the start of a call of one of `ElasticQp`'s methods that solve faces (`polish`,
-    /// `blocked_face_step`, `least_squares_multipliers`, `dual_active_set`): between calls,
-    /// other values may come to the same addresses.
+    /// `blocked_face_step`, `least_squares_multipliers`, `projection`, `dual_active_set`):
+    /// between calls, other values may come to the same addresses.
     pub(super) fn new_call(&mut self) {
         self.verified = None;
     }

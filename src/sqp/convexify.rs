@@ -22,6 +22,7 @@
 //! small shift δ: [`Convexifier::face`] finds that δ with the same Finsler test over the
 //! face's rows, and the SQP then solves the face with it ([`Convexity::Face`]).
 
+use super::backoff::Backoff;
 use crate::qp::Pattern;
 use faer::Side;
 use faer::sparse::linalg::solvers::{Llt, SymbolicLlt};
@@ -64,10 +65,8 @@ pub struct Convexifier {
     check: Pattern,
     symbolic: Option<SymbolicLlt<usize>>,
     mu: f64,
-    /// Failures of [`Convexifier::values`]' convexity test in a row (at most
-    /// [`MAX_LADDER_WAIT`]), and the calls left before the next test.
-    ladder_fails: u32,
-    ladder_wait: u32,
+    /// When [`Convexifier::values`] tests convexity (it waits after failures).
+    ladder: Backoff,
     /// The δ of the last [`Convexifier::face`].
     face_delta: f64,
     /// Weight of each row in the augmented term of the last [`Convexifier::values`].
@@ -123,8 +122,7 @@ impl Convexifier {
             check,
             symbolic,
             mu: 1.0,
-            ladder_fails: 0,
-            ladder_wait: 0,
+            ladder: Backoff::default(),
             face_delta: 0.0,
             weight: vec![0.0; m],
         }
@@ -220,11 +218,11 @@ impl Convexifier {
             v.extend(jtj.iter().map(|x| mu * x));
             v
         };
-        // After k failed tests in a row the next k calls skip it (up to MAX_LADDER_WAIT): where
-        // the Hessian stays indefinite on the equalities (lifting: 79 of N = 200's 80
+        // After k failed tests in a row the next k calls skip it (`Backoff`): where the
+        // Hessian stays indefinite on the equalities (lifting: 79 of N = 200's 80
         // iterations) each test is two Cholesky factorisations that prove nothing.
-        let due = self.ladder_wait == 0;
-        self.ladder_wait = self.ladder_wait.saturating_sub(1);
+        let due = self.ladder.due();
+        self.ladder.tick();
         let passed = due
             .then(|| {
                 first_true(ladder.len(), |k| {
@@ -233,12 +231,7 @@ impl Convexifier {
             })
             .flatten();
         if due {
-            self.ladder_fails = if passed.is_some() {
-                0
-            } else {
-                (self.ladder_fails + 1).min(MAX_LADDER_WAIT)
-            };
-            self.ladder_wait = self.ladder_fails;
+            self.ladder.outcome(passed.is_some());
         }
         if let Some(k) = passed {
             let mu = ladder[k];
@@ -347,9 +340,6 @@ impl Convexifier {
         (v, Convexity::Clamped)
     }
 }
-
-/// Longest wait between convexity tests of [`Convexifier::values`] after failures.
-const MAX_LADDER_WAIT: u32 = 4;
 
 /// The weight of the face's augmented term in [`Convexifier::face`]'s test.
 const FACE_MU: f64 = 1e6;

@@ -10,6 +10,7 @@
 //! all behind the [`Nlp`] trait.
 
 mod acceptable;
+mod backoff;
 mod convexify;
 mod filter;
 mod log;

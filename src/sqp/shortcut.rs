@@ -29,13 +29,12 @@
 //! point method then takes twice the iterations of the elastic form and the SQP a different
 //! path, so the solve gives its turn to the elastic form for good.
 
+use super::backoff::Backoff;
 use crate::qp::{ElasticQp, QpData, QpSolution};
 use clarabel::solver::SolverStatus;
 
 /// Largest slack of an elastic subproblem that still counts as consistent.
 const CONSISTENT_SLACK: f64 = 1e-9;
-/// Longest wait between warm starts after failures.
-const MAX_WAIT: u32 = 4;
 
 pub(super) struct Shortcuts {
     /// The last subproblem was consistent.
@@ -51,24 +50,6 @@ pub(super) struct Shortcuts {
     interior: bool,
     /// This iteration tried the plain form and did not keep it.
     inconsistent: bool,
-}
-
-/// After k failures in a row the next attempt waits k iterations (up to [`MAX_WAIT`]).
-#[derive(Default)]
-struct Backoff {
-    wait: u32,
-    fails: u32,
-}
-
-impl Backoff {
-    fn outcome(&mut self, settled: bool) {
-        if settled {
-            self.fails = 0;
-        } else {
-            self.fails = (self.fails + 1).min(MAX_WAIT);
-            self.wait = self.fails;
-        }
-    }
 }
 
 pub(super) fn within(s: &QpSolution, rho: f64, rho_max: f64) -> bool {
@@ -125,7 +106,7 @@ impl Shortcuts {
             self.consistent = false;
             return None;
         }
-        if warm_ok && self.consistent && self.warm.wait == 0 {
+        if warm_ok && self.consistent && self.warm.due() {
             let w = warm_start(qp, face, &self.start(lambda), self.interior, rho_max);
             self.warm.outcome(w.is_some());
             if let Some(w) = w {
@@ -180,8 +161,8 @@ impl Shortcuts {
 
     /// Called once per iteration, before any warm start.
     pub(super) fn next_iteration(&mut self) {
-        self.warm.wait = self.warm.wait.saturating_sub(1);
-        self.exact.wait = self.exact.wait.saturating_sub(1);
+        self.warm.tick();
+        self.exact.tick();
     }
 
     /// Whether a warm start of the exact-Hessian subproblem is worth trying: the last
@@ -191,7 +172,7 @@ impl Shortcuts {
     /// 7 such attempts, 0.2 s; at 6 of them dozens of the step box's bounds joined the face
     /// at once and made it singular), so a due attempt there counts as failed unmade.
     pub(super) fn exact_due(&mut self, shifted: bool) -> bool {
-        let due = self.consistent && self.exact.wait == 0;
+        let due = self.consistent && self.exact.due();
         if due && shifted {
             self.exact.outcome(false);
         }
