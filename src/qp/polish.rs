@@ -575,7 +575,11 @@ fn unpack(n: usize, m: usize, active: &[Active], mut x: Vec<f64>) -> Iterate {
 /// to H (a quasi-definite form, μ from 1 to 1e6), on most, the others stalling at 1e-10;
 /// after Ruiz equilibration, with that term or without it, on about half; faer's intranode
 /// Bunch–Kaufman, even with each constraint ordered next to a variable of its row, left
-/// residuals of 1e2 and more. The LU's partial pivoting copes; a symmetric
+/// residuals of 1e2 and more. With faer's dynamic regularisation (pivots of the wrong sign or
+/// below 1e-6 set to ±1e-5) the LDLᵀ of N = 200's faces factorises in 4 ms against the LU's
+/// 24 to 30 ms and solves in 0.45 ms against 1.1 ms, but refinement then needs five passes
+/// or more, and GMRES preconditioned by it 5 to 88 iterations per solve: it loses at the
+/// solves what it gains at the factorisation. The LU's partial pivoting copes; a symmetric
 /// factorisation with pivots delayed across supernodes (MA57's kind) would be the next thing
 /// to try.
 pub(super) struct FaceKkt {
