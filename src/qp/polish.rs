@@ -152,7 +152,7 @@ impl ElasticQp {
         }
         let (mut d, mut lambda, mut z) = (sol.d.clone(), sol.lambda.clone(), sol.z.clone());
         let mut last: Option<Vec<Active>> = None;
-        let mut last_change = usize::MAX;
+        let mut last_change = 0;
         for _ in 0..MAX_PASSES {
             let active = self.predicted_active(q, &d, &lambda, &z);
             if let Some(l) = &last {
@@ -163,7 +163,7 @@ impl ElasticQp {
                 // 24 of the exact Hessian's 37 failed face steps began with one, none of the
                 // 16 that settled, which changed 11 at most): give up at once.
                 let change = changed(l, &active);
-                if change > MAX_BORDER && (last_change == usize::MAX || change > last_change) {
+                if change > MAX_BORDER && change > last_change {
                     return None;
                 }
                 last_change = change;

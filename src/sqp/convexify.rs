@@ -221,18 +221,16 @@ impl Convexifier {
         // After k failed tests in a row the next k calls skip it (`Backoff`): where the
         // Hessian stays indefinite on the equalities (lifting: 79 of N = 200's 80
         // iterations) each test is two Cholesky factorisations that prove nothing.
-        let due = self.ladder.due();
-        self.ladder.tick();
-        let passed = due
-            .then(|| {
-                first_true(ladder.len(), |k| {
-                    self.is_positive_definite(&with_mu(ladder[k]), prox)
-                })
-            })
-            .flatten();
-        if due {
+        let passed = if self.ladder.due() {
+            let passed = first_true(ladder.len(), |k| {
+                self.is_positive_definite(&with_mu(ladder[k]), prox)
+            });
             self.ladder.outcome(passed.is_some());
-        }
+            passed
+        } else {
+            self.ladder.tick();
+            None
+        };
         if let Some(k) = passed {
             let mu = ladder[k];
             let passed = with_mu(mu);
