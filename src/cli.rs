@@ -35,9 +35,15 @@ pub enum Command {
         #[arg(long)]
         method: Option<String>,
         /// Number of mesh intervals; a list such as 50,200 solves on each mesh in turn, each
-        /// from the last one's solution (mesh sequencing), and writes the last.
+        /// from the last one's solution (mesh sequencing), and writes the last. One mesh at
+        /// least twice as fine as the problem's default mesh is solved from the default
+        /// mesh's solution (unless --direct or --guess).
         #[arg(long, short = 'n', value_delimiter = ',')]
         intervals: Vec<usize>,
+        /// Solve the one mesh of --intervals from the problem's guess, without solving the
+        /// problem's default mesh first.
+        #[arg(long)]
+        direct: bool,
         /// Start from this solution of the same problem (a solution.json, or the directory
         /// `predyn solve` wrote it to) instead of the problem's guess; any mesh and method.
         #[arg(long)]
@@ -123,6 +129,7 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
             name,
             method,
             intervals,
+            direct,
             guess,
             out,
             params,
@@ -138,9 +145,9 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
             if !variants.is_empty() {
                 let v = problems::check_variant(&name, variants, variant.as_deref())?;
                 let meshless = variants.iter().any(|d| d.name == v && !d.mesh);
-                if meshless && (method.is_some() || !intervals.is_empty()) {
+                if meshless && (method.is_some() || !intervals.is_empty() || direct) {
                     return Err(RunError::Option(format!(
-                        "--method and --intervals do not apply to variant '{v}' of '{name}': it is not transcribed by collocation on a mesh"
+                        "--method, --intervals and --direct do not apply to variant '{v}' of '{name}': it is not transcribed by collocation on a mesh"
                     )));
                 }
             }
@@ -159,6 +166,14 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
                 )));
             }
             let intervals = meshes.pop().expect("at least one mesh");
+            if direct && (!meshes.is_empty() || guess.is_some()) {
+                return Err(RunError::Option(
+                    "--direct solves one mesh from the problem's guess: it does not take a list of meshes or --guess".into(),
+                ));
+            }
+            if meshes.is_empty() && guess.is_none() && !direct {
+                meshes = run::default_sequence(entry.intervals, intervals);
+            }
             let guess = guess.map(|p| Solution::read(&p)).transpose()?;
             if !(tol > 0.0 && tol < 1.0) {
                 return Err(RunError::Option(format!(

@@ -140,9 +140,13 @@ pub fn no_params_or_variant(name: &str, opts: &SolveOptions) -> Result<(), RunEr
 ///
 /// With [`SolveOptions::coarse`] meshes, each is solved in turn and the next starts from its
 /// solution, even a failed one (its best iterate); the solution returned is the last mesh's,
-/// with the others in [`Solution::stages`]. With [`SolveOptions::guess`], the first solve
-/// starts from it. A solve started from a solution clips what its interpolation puts past a
-/// bound without a warning, and starts from least-squares multipliers
+/// with the others in [`Solution::stages`]. If the last mesh's solve from a coarse solution
+/// fails, the last mesh is solved again as without coarse meshes (from
+/// [`SolveOptions::guess`] or the problem's guess), and the failed solve joins the stages
+/// with a warning: a coarse solution is a shortcut, never a reason to fail where the direct
+/// solve would not. With [`SolveOptions::guess`], the first solve starts from it. A solve
+/// started from a solution clips what its interpolation puts past a bound without a
+/// warning, and starts from least-squares multipliers
 /// ([`SqpSettings::least_squares_multipliers`]).
 pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
     let meshes: Vec<usize> = opts
@@ -154,19 +158,6 @@ pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunErr
     let mut start = opts.guess.clone();
     let mut stages = Vec::new();
     for (k, &n) in meshes.iter().enumerate() {
-        let (tr, warnings) = checked(problem, || {
-            let mut tr = Transcription::try_new(problem, opts.method, n)?;
-            if let Some(s) = &start {
-                tr = tr.starting_from(s)?;
-            }
-            let mut warnings = tr.check_guess()?;
-            // A solution within its bounds, interpolated, overshoots them only by the
-            // interpolation's error: its clipping is no news.
-            if start.is_some() {
-                warnings.clear();
-            }
-            Ok((tr, warnings))
-        })?;
         if meshes.len() > 1 && opts.settings.verbose {
             eprintln!(
                 "mesh {} of {}: {} with {n} intervals{}",
@@ -180,22 +171,98 @@ pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunErr
                 }
             );
         }
-        // From a solution, zero multipliers would make the first subproblems all but linear
-        // (a minimum-time objective: steps to the step box, away from the optimum).
-        let settings = SqpSettings {
-            least_squares_multipliers: opts.settings.least_squares_multipliers || start.is_some(),
-            ..opts.settings.clone()
-        };
-        let result = solve_nlp(&tr, &warnings, &settings);
-        let mut solution = Solution::new(&tr, &result);
-        if k + 1 == meshes.len() {
-            solution.stages = stages;
-            return finish(solution, warnings);
+        let (solution, warnings) = solve_mesh(problem, opts, n, start.as_ref())?;
+        if k + 1 < meshes.len() {
+            stages.push(crate::solution::Stage::of(&solution));
+            start = Some(solution);
+            continue;
         }
+        if k == 0 || solution.status.is_success() {
+            return finish(Solution { stages, ..solution }, warnings);
+        }
+        if opts.settings.verbose {
+            eprintln!(
+                "the solve from the coarse solution ended {:?}: {} with {n} intervals again, as without coarse meshes",
+                solution.status,
+                opts.method.short()
+            );
+        }
+        let (direct, mut warnings) = solve_mesh(problem, opts, n, opts.guess.as_ref())?;
         stages.push(crate::solution::Stage::of(&solution));
-        start = Some(solution);
+        let from = if opts.guess.is_some() {
+            "the given start"
+        } else {
+            "the problem's guess"
+        };
+        let keep = if direct.status.is_success() || direct.kkt.max() <= solution.kkt.max() {
+            warnings.push(format!(
+                "the solve from {} N = {}'s solution ended {:?} after {} iterations; this is the solve from {from}",
+                opts.method.short(),
+                meshes[k - 1],
+                solution.status,
+                solution.iterations
+            ));
+            direct
+        } else {
+            warnings.push(format!(
+                "the solve from {} N = {}'s solution ended {:?}; so did the solve from {from} ({:?} after {} iterations, further from a KKT point)",
+                opts.method.short(),
+                meshes[k - 1],
+                solution.status,
+                direct.status,
+                direct.iterations
+            ));
+            stages.pop();
+            stages.push(crate::solution::Stage::of(&direct));
+            solution
+        };
+        return finish(Solution { stages, ..keep }, warnings);
     }
     unreachable!("the mesh list ends with `intervals`")
+}
+
+/// Solves `problem` on `n` intervals from `start` (the problem's guess when `None`), with
+/// the warnings its guess gave.
+fn solve_mesh<P: Problem>(
+    problem: &P,
+    opts: &SolveOptions,
+    n: usize,
+    start: Option<&Solution>,
+) -> Result<(Solution, Vec<String>), RunError> {
+    let (tr, warnings) = checked(problem, || {
+        let mut tr = Transcription::try_new(problem, opts.method, n)?;
+        if let Some(s) = start {
+            tr = tr.starting_from(s)?;
+        }
+        let mut warnings = tr.check_guess()?;
+        // A solution within its bounds, interpolated, overshoots them only by the
+        // interpolation's error: its clipping is no news.
+        if start.is_some() {
+            warnings.clear();
+        }
+        Ok((tr, warnings))
+    })?;
+    // From a solution, zero multipliers would make the first subproblems all but linear
+    // (a minimum-time objective: steps to the step box, away from the optimum).
+    let settings = SqpSettings {
+        least_squares_multipliers: opts.settings.least_squares_multipliers || start.is_some(),
+        ..opts.settings.clone()
+    };
+    let result = solve_nlp(&tr, &warnings, &settings);
+    Ok((Solution::new(&tr, &result), warnings))
+}
+
+/// The coarse meshes the command line solves before `intervals` when given no others: the
+/// problem's default mesh, when `intervals` is at least twice as fine. An SQP restarts from
+/// a nearby solution in a few iterations where an interior-point method cannot, and a fine
+/// mesh from its problem's guess is slow to find the optimum's active set (lifting HS N = 200:
+/// 80 iterations from the guess, 9 from the N = 50 solution).
+pub fn default_sequence(default_intervals: usize, intervals: usize) -> Vec<usize> {
+    if intervals >= 2 * default_intervals {
+        vec![default_intervals]
+    } else {
+        Vec::new()
+    }
 }
 
 /// Transcribes `problem` with B-spline positions on `mesh`
@@ -285,4 +352,18 @@ pub fn write(run: &Run, dir: &Path) -> Result<(), RunError> {
         crate::solution::write_atomic(&dir.join(name), svg.as_bytes())?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_a_mesh_twice_as_fine_as_the_default_starts_from_it() {
+        assert_eq!(default_sequence(50, 200), [50]);
+        assert_eq!(default_sequence(50, 100), [50]);
+        assert!(default_sequence(50, 99).is_empty());
+        assert!(default_sequence(50, 50).is_empty());
+        assert!(default_sequence(50, 10).is_empty());
+    }
 }

@@ -75,8 +75,9 @@ pub struct Solution {
     /// between the points (`time` is then the points where the problem was imposed).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spline: Option<SplineTrajectory>,
-    /// The solves on coarser meshes this one started from, in order (mesh sequencing,
-    /// [`crate::run::SolveOptions::coarse`]).
+    /// The solves before this one, in order: those on coarser meshes it started from (mesh
+    /// sequencing, [`crate::run::SolveOptions::coarse`]) and, when [`crate::run::solve`]
+    /// solved the last mesh again, the failed attempt (a warning says so).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<Stage>,
 }
@@ -384,7 +385,7 @@ impl Solution {
                 })
                 .collect();
             s.push_str(&format!(
-                "  started from the solution on {}: {:.3} s of solves in all\n",
+                "  solved before, in order: {}; {:.3} s of solves in all\n",
                 list.join(", then "),
                 total
             ));

@@ -144,7 +144,7 @@ fn a_mesh_list_sequences_and_guess_starts_from_a_written_solution() {
     let out = stdout(&o);
     assert!(out.contains("method = hs with 40 intervals"), "{out}");
     assert!(
-        out.contains("started from the solution on hs N = 10 (Converged, "),
+        out.contains("solved before, in order: hs N = 10 (Converged, "),
         "{out}"
     );
     let s = Solution::read(Path::new(a)).unwrap();
@@ -178,6 +178,58 @@ fn a_mesh_list_sequences_and_guess_starts_from_a_written_solution() {
     );
     let o = predyn(&["solve", "min_time", "-n", "10,0", "--quiet", "--out", c]);
     assert_error(&o, "--intervals must be between 1 and 20000, got 0");
+    for args in [
+        &["-n", "10,40", "--direct"][..],
+        &["--guess", a, "--direct"],
+    ] {
+        let o = predyn(&[&["solve", "brachistochrone", "--quiet", "--out", c], args].concat());
+        assert_error(
+            &o,
+            "--direct solves one mesh from the problem's guess: it does not take a list of meshes or --guess",
+        );
+    }
+}
+
+/// One mesh at least twice as fine as the problem's default (brachistochrone: HS N = 50) is
+/// solved from the default mesh's solution, to the optimum of the solve from the guess that
+/// `--direct` asks for; a mesh less fine is solved directly.
+#[test]
+fn a_fine_mesh_starts_from_the_default_mesh_unless_direct() {
+    let tmp = TempDir::new("default-sequence");
+    let solve = |n: &str, direct: bool, dir: &str| {
+        let d = tmp.join(dir);
+        let mut args = vec!["solve", "brachistochrone", "-n", n, "--quiet", "--out"];
+        args.push(d.to_str().unwrap());
+        if direct {
+            args.push("--direct");
+        }
+        let o = predyn(&args);
+        assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+        (stdout(&o), Solution::read(&d).unwrap())
+    };
+    let (out, seq) = solve("100", false, "seq");
+    assert!(
+        out.contains("solved before, in order: hs N = 50 (Converged, "),
+        "{out}"
+    );
+    let (_, direct) = solve("100", true, "direct");
+    let (_, finer) = solve("99", false, "finer");
+    assert_eq!(
+        (seq.stages.len(), direct.stages.len(), finer.stages.len()),
+        (1, 0, 0)
+    );
+    assert!(
+        (seq.objective - direct.objective).abs() < 1e-9,
+        "{} from N = 50, {} from the guess",
+        seq.objective,
+        direct.objective
+    );
+    assert!(
+        seq.iterations < direct.iterations,
+        "{} iterations from N = 50, {} from the guess",
+        seq.iterations,
+        direct.iterations
+    );
 }
 
 #[test]

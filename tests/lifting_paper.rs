@@ -401,11 +401,11 @@ fn options_that_do_not_apply_are_refused() {
         ),
         (
             vec!["solve", "lifting", "--variant", "paper", "--intervals", "20"],
-            "--method and --intervals do not apply to variant 'paper' of 'lifting': it is not transcribed by collocation on a mesh".into(),
+            "--method, --intervals and --direct do not apply to variant 'paper' of 'lifting': it is not transcribed by collocation on a mesh".into(),
         ),
         (
             vec!["solve", "lifting", "--variant", "paper", "--method", "hs"],
-            "--method and --intervals do not apply to variant 'paper' of 'lifting': it is not transcribed by collocation on a mesh".into(),
+            "--method, --intervals and --direct do not apply to variant 'paper' of 'lifting': it is not transcribed by collocation on a mesh".into(),
         ),
         (
             vec!["solve", "lifting", "--variant", "paper", "--params", "load.toml"],

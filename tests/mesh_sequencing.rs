@@ -66,7 +66,7 @@ fn a_coarse_solution_starts_the_fine_mesh_near_its_optimum() {
         cold.iterations
     );
     assert!(seq.summary().contains(&format!(
-        "started from the solution on hs N = 10 (Converged, {} iterations",
+        "solved before, in order: hs N = 10 (Converged, {} iterations",
         stage.iterations
     )));
 }
@@ -96,6 +96,54 @@ fn lifting_from_its_n15_solution_converges_at_n50() {
         "{} vs {} from the guess",
         seq.objective,
         cold.objective
+    );
+}
+
+/// A coarse solution that leads the fine mesh's solve astray does not make the sequence
+/// fail: the fine mesh is solved again from the guess. From lifting's N = 15 solution, N = 50
+/// needs 52 iterations, from the guess 33: with at most 45 the first ends at the iteration
+/// limit and the second converges, with the failed solve among the stages and a warning.
+#[test]
+fn a_failed_solve_from_a_coarse_solution_is_solved_again_from_the_guess() {
+    let problem = Lifting::new(LiftingParams::default());
+    let mut opts = SolveOptions {
+        coarse: vec![15],
+        ..quiet_options(Method::HermiteSimpson, 50)
+    };
+    opts.settings.max_iter = 45;
+    let direct_opts = SolveOptions {
+        coarse: Vec::new(),
+        ..opts.clone()
+    };
+    let direct = std::thread::spawn(move || {
+        let problem = Lifting::new(LiftingParams::default());
+        run::solve(&problem, &direct_opts).expect("runs").solution
+    });
+    let sol = run::solve(&problem, &opts).expect("runs").solution;
+    let stages: Vec<(usize, SqpStatus)> =
+        sol.stages.iter().map(|s| (s.intervals, s.status)).collect();
+    assert_eq!(
+        stages,
+        [(15, SqpStatus::Converged), (50, SqpStatus::IterationLimit)],
+        "the premise: N = 15 converges and N = 50 from its solution does not within 45 iterations"
+    );
+    assert_eq!(
+        (sol.intervals, sol.status),
+        (50, SqpStatus::Converged),
+        "{}",
+        sol.summary()
+    );
+    let direct = direct.join().unwrap();
+    assert_eq!(
+        (sol.iterations, sol.objective),
+        (direct.iterations, direct.objective),
+        "it is the solve from the guess"
+    );
+    assert!(
+        sol.warnings.contains(&
+            "the solve from hs N = 15's solution ended IterationLimit after 45 iterations; this is the solve from the problem's guess".to_string()),
+        "{:?}",
+        sol.warnings
     );
 }
 
