@@ -7,6 +7,7 @@ mod common;
 use common::quiet_options;
 use predyn::Method;
 use predyn::problems::brachistochrone::Brachistochrone;
+use predyn::problems::glider::Glider;
 use predyn::problems::lifting::{Lifting, LiftingParams};
 use predyn::problems::min_time::MinTime;
 use predyn::run::{self, RunError, SolveOptions};
@@ -187,6 +188,44 @@ fn any_method_and_mesh_can_start_a_solve_and_an_optimum_restarts_at_once() {
     assert_eq!(to_trap.status, SqpStatus::Converged);
     assert!((to_trap.objective - trap_cold.objective).abs() <= 1e-9);
     assert!(to_trap.iterations <= 3, "{} iterations", to_trap.iterations);
+}
+
+/// The hang glider's trapezoidal N = 100 optimum starts N = 400, which converges to the
+/// optimum of the solve from the guess, and restarts N = 100 at once. Its y(0) and y(tf) rows,
+/// scaled by their values (1000 m, 900 m) on an altitude scaled by 100 m, have least-squares
+/// multipliers of about 1e3 (scaled): they were dropped as too large, and from zero
+/// multipliers (then from ρ = 10, below them) the first steps ran to the step box and the
+/// N = 400 solve ended `Infeasible` after 60 iterations at x(tf) = 9e5 m.
+#[test]
+fn the_glider_from_its_n100_optimum_converges_at_n400() {
+    let coarse = run::solve(&Glider, &quiet_options(Method::Trapezoidal, 100))
+        .expect("the glider runs")
+        .solution;
+    assert_eq!(coarse.status, SqpStatus::Converged);
+    let from = |n: usize| {
+        run::solve(
+            &Glider,
+            &SolveOptions {
+                guess: Some(coarse.clone()),
+                ..quiet_options(Method::Trapezoidal, n)
+            },
+        )
+        .expect("the glider runs")
+        .solution
+    };
+    let fine = from(400);
+    assert_eq!(fine.status, SqpStatus::Converged, "{}", fine.message);
+    // The mesh-converged optimum (problems/glider.rs, the table's trapezoidal N = 400).
+    assert!(
+        (fine.objective + 1247.9743175388).abs() < 1e-7,
+        "{}",
+        fine.objective
+    );
+    assert!(fine.iterations <= 15, "{} iterations", fine.iterations);
+    let again = from(100);
+    assert_eq!(again.status, SqpStatus::Converged, "{}", again.message);
+    assert!((again.objective - coarse.objective).abs() < 1e-9);
+    assert!(again.iterations <= 3, "{} iterations", again.iterations);
 }
 
 /// A start that does not fit the problem is an error naming what differs, before any solve.

@@ -156,9 +156,12 @@ const STALL_VIOLATION: f64 = 1e-2;
 /// Largest shift δ (scaled) that may make the exact Hessian positive definite on a
 /// subproblem's face; beyond it, the step of the clamped Hessian stands.
 const FACE_MAX_SHIFT: f64 = 1e-2;
-/// Least-squares initial multipliers larger than this (scaled) are not used (IPOPT's
-/// `constr_mult_init_max`).
+/// Least-squares initial multipliers larger than this (scaled, each times its row's largest
+/// scaled Jacobian entry) are not used (IPOPT's `constr_mult_init_max`, on rows of unit
+/// norm).
 pub const MAX_INITIAL_MULTIPLIER: f64 = 1e3;
+/// The initial penalty's factor over the largest initial multiplier (scaled).
+const PENALTY_MARGIN: f64 = 2.0;
 /// Constraints and bounds this close (relative, scaled) to a bound count as active for the
 /// least-squares multipliers.
 const NEAR_BOUND: f64 = 1e-6;
@@ -283,8 +286,18 @@ impl<'a> Sqp<'a> {
 
     /// Least-squares multipliers of the equality rows at `p` (the QP module's, on the face of
     /// the constraints and bounds within [`NEAR_BOUND`] of a bound; the other rows' are
-    /// zero); `None` where one exceeds [`MAX_INITIAL_MULTIPLIER`], which says the
-    /// constraints are nearly dependent there.
+    /// zero); `None` where one, times its row's largest scaled Jacobian entry, exceeds
+    /// [`MAX_INITIAL_MULTIPLIER`], which says the constraints are nearly dependent there.
+    ///
+    /// (Times the row's norm, because a row's scale is arbitrary: its multiplier scales
+    /// inversely with it, its contributions to the Lagrangian's gradient and Hessian, λ ∇c
+    /// and λ ∇²c, not at all. A boundary row scaled by its value, the hang glider's
+    /// y(0) = 1000 m on an altitude scaled by its variation, 100 m, has Jacobian entries of
+    /// 0.1, and at the glider's trapezoidal N = 100 optimum the plain test saw a multiplier of
+    /// 1041 for a contribution of 104, against an objective gradient of 100 (scaled). It
+    /// dropped all of them, and from zero multipliers the subproblems of the solve on N = 400
+    /// were linear programs whose steps ran to the step box, growing fourfold each time, until
+    /// the iterates were far off (`Infeasible`, x(tf) = 9e5 m). With them it converges.)
     fn least_squares_multipliers(
         &mut self,
         p: &Point,
@@ -307,8 +320,15 @@ impl<'a> Sqp<'a> {
         };
         let q = args.data(self.set.rho_init, 0.0);
         let lam = self.qp.least_squares_multipliers(&q, NEAR_BOUND)?;
-        let ymax = lam.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
-        (ymax <= MAX_INITIAL_MULTIPLIER).then_some(lam)
+        let mut row_norm = vec![0.0_f64; self.m];
+        for (&(r, _), v) in self.nlp.structure().jac.iter().zip(&jv) {
+            row_norm[r] = row_norm[r].max(v.abs());
+        }
+        let largest = lam
+            .iter()
+            .zip(&row_norm)
+            .fold(0.0_f64, |a, (l, r)| a.max(l.abs() * r));
+        (largest <= MAX_INITIAL_MULTIPLIER).then_some(lam)
     }
 
     /// `p` moved by the shortest step onto its linearised equalities and violated
@@ -602,7 +622,17 @@ impl<'a> Sqp<'a> {
                 Err(e) => return self.fail_at_start(x0, e),
             };
         }
-        let mut rho = self.set.rho_init;
+        // With initial multipliers, the penalty starts above them: the ℓ1 penalty is exact
+        // only beyond the largest multiplier, and below it a subproblem at a feasible point
+        // trades violation for objective, which the steering (only while the point is
+        // infeasible) does not correct. The hang glider restarted from its trapezoidal
+        // N = 100 optimum (largest multiplier 1041, scaled) took 305 iterations from ρ = 10,
+        // its first step running to the step box; N = 400 from that optimum, 67 instead of 6.
+        let lam_max = lam.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let mut rho = self
+            .set
+            .rho_init
+            .max((PENALTY_MARGIN * lam_max).min(self.set.rho_max));
         let mut filter = Filter::new(self.theta(&p.c, &bounds.2, &bounds.3));
         let mut delta: f64 = 0.0;
         let mut trust = self.set.initial_trust_box.min(self.set.trust_box);

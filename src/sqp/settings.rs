@@ -33,12 +33,15 @@ pub struct SqpSettings {
     /// Use faer instead of QDLDL in Clarabel's linear algebra.
     pub faer_kkt: bool,
     /// Start the equality rows' multipliers at their least-squares values at the initial
-    /// point (IPOPT's default) instead of zero, unless one exceeds
-    /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled). Off by default because it helps some
-    /// solves and hurts others (the hang glider: trapezoidal N = 100 in 21 iterations instead
-    /// of 156, N = 400 in 172 instead of 44); starts from a solution
+    /// point (IPOPT's default) instead of zero, unless one, times its row's norm, exceeds
+    /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled). Off by default because it helped some
+    /// solves and hurt others (the hang glider: trapezoidal N = 100 in 21 iterations instead
+    /// of 156, N = 400 in 172 instead of 44; with the row-normalised test and the penalty
+    /// above the multipliers, N = 400 takes 18, the other problems are not measured); starts
+    /// from a solution
     /// ([`crate::run::SolveOptions::guess`], and each mesh after the first of
-    /// [`crate::run::SolveOptions::coarse`]) turn it on.
+    /// [`crate::run::SolveOptions::coarse`]) turn it on. With them, the penalty starts at
+    /// twice the largest of them if that exceeds `rho_init`.
     pub least_squares_multipliers: bool,
     /// Print the iteration log.
     pub verbose: bool,
