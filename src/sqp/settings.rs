@@ -34,14 +34,14 @@ pub struct SqpSettings {
     pub faer_kkt: bool,
     /// Start the equality rows' multipliers at their least-squares values at the initial
     /// point (IPOPT's default) instead of zero, unless one, times its row's norm, exceeds
-    /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled). Off by default because it helped some
-    /// solves and hurt others (the hang glider: trapezoidal N = 100 in 21 iterations instead
-    /// of 156, N = 400 in 172 instead of 44; with the row-normalised test and the penalty
-    /// above the multipliers, N = 400 takes 18, the other problems are not measured); starts
-    /// from a solution
+    /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled); the penalty then starts at twice the
+    /// largest of them if that exceeds `rho_init`. Starts from a solution
     /// ([`crate::run::SolveOptions::guess`], and each mesh after the first of
-    /// [`crate::run::SolveOptions::coarse`]) turn it on. With them, the penalty starts at
-    /// twice the largest of them if that exceeds `rho_init`.
+    /// [`crate::run::SolveOptions::coarse`]) turn it on. Off by default: on, every row of the
+    /// reference table but one kept its status, several took far fewer iterations (the hang
+    /// glider's trapezoidal N = 100 21 instead of 156, N = 400 18 instead of 44, the
+    /// brachistochrone 5 instead of 15; lifting the same 33), but Goddard's Hermite–Simpson
+    /// N = 400 went from `Acceptable` after 216 iterations to the iteration limit.
     pub least_squares_multipliers: bool,
     /// Print the iteration log.
     pub verbose: bool,
