@@ -22,7 +22,8 @@ pub struct SolveOptions {
     /// A named alternative formulation offered by the problem.
     pub variant: Option<String>,
     /// Meshes (numbers of intervals) solved before `intervals`, in order, each solve starting
-    /// from the last one's solution (mesh sequencing). Empty: `intervals` only.
+    /// from the last one's solution (mesh sequencing; [`solve`] says what happens when the
+    /// last fails). Empty: `intervals` only.
     pub coarse: Vec<usize>,
     /// A solution of the same problem that the first solve starts from instead of the
     /// problem's guess ([`Transcription::starting_from`]).
@@ -188,35 +189,31 @@ pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunErr
             );
         }
         let (direct, mut warnings) = solve_mesh(problem, opts, n, opts.guess.as_ref())?;
-        stages.push(crate::solution::Stage::of(&solution));
         let from = if opts.guess.is_some() {
             "the given start"
         } else {
             "the problem's guess"
         };
-        let keep = if direct.status.is_success() || direct.kkt.max() <= solution.kkt.max() {
-            warnings.push(format!(
-                "the solve from {} N = {}'s solution ended {:?} after {} iterations; this is the solve from {from}",
-                opts.method.short(),
-                meshes[k - 1],
-                solution.status,
-                solution.iterations
-            ));
-            direct
+        let coarse = format!("{} N = {}", opts.method.short(), meshes[k - 1]);
+        let direct_kept = direct.status.is_success() || direct.kkt.max() <= solution.kkt.max();
+        warnings.push(if direct_kept {
+            format!(
+                "the solve from {coarse}'s solution ended {:?} after {} iterations; this is the solve from {from}",
+                solution.status, solution.iterations
+            )
         } else {
-            warnings.push(format!(
-                "the solve from {} N = {}'s solution ended {:?}; so did the solve from {from} ({:?} after {} iterations, further from a KKT point)",
-                opts.method.short(),
-                meshes[k - 1],
-                solution.status,
-                direct.status,
-                direct.iterations
-            ));
-            stages.pop();
-            stages.push(crate::solution::Stage::of(&direct));
-            solution
+            format!(
+                "the solve from {coarse}'s solution ended {:?}; so did the solve from {from} ({:?} after {} iterations, further from a KKT point)",
+                solution.status, direct.status, direct.iterations
+            )
+        });
+        let (kept, other) = if direct_kept {
+            (direct, solution)
+        } else {
+            (solution, direct)
         };
-        return finish(Solution { stages, ..keep }, warnings);
+        stages.push(crate::solution::Stage::of(&other));
+        return finish(Solution { stages, ..kept }, warnings);
     }
     unreachable!("the mesh list ends with `intervals`")
 }

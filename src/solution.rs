@@ -77,12 +77,12 @@ pub struct Solution {
     pub spline: Option<SplineTrajectory>,
     /// The solves before this one, in order: those on coarser meshes it started from (mesh
     /// sequencing, [`crate::run::SolveOptions::coarse`]) and, when [`crate::run::solve`]
-    /// solved the last mesh again, the failed attempt (a warning says so).
+    /// solved the last mesh again, the attempt it did not keep (a warning says so).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<Stage>,
 }
 
-/// One solve of a mesh sequence before the last: what its summary line says of it.
+/// One solve of [`Solution::stages`]: what its summary line says of it.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Stage {
     pub method: Method,

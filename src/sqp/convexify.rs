@@ -40,6 +40,19 @@ struct EqRow {
     pairs: Vec<(usize, usize, usize)>,
 }
 
+impl EqRow {
+    /// The row's values per column of `cols` from the Jacobian values `jv`, and the largest
+    /// of them in magnitude.
+    fn values(&self, jv: &[f64]) -> (Vec<f64>, f64) {
+        let mut slot = vec![0.0; self.cols.len()];
+        for &(k, sl) in &self.entries {
+            slot[sl] += jv[k];
+        }
+        let size = slot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        (slot, size)
+    }
+}
+
 /// How the Hessian of a subproblem was made convex.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Convexity {
@@ -176,11 +189,7 @@ impl Convexifier {
         }
         let mut weight = vec![0.0; self.weight.len()];
         for r in self.rows.iter().filter(|r| in_set(r.row)) {
-            let mut slot = vec![0.0; r.cols.len()];
-            for &(k, sl) in &r.entries {
-                slot[sl] += jv[k];
-            }
-            let size = slot.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            let (slot, size) = r.values(jv);
             let w = if size > 0.0 { 1.0 / (size * size) } else { 0.0 };
             weight[r.row] = w;
             for &(a, b, e) in &r.pairs {
@@ -188,6 +197,16 @@ impl Convexifier {
             }
         }
         (jtj, weight)
+    }
+
+    /// The largest entry of each row of the scaled Jacobian values `jv` (duplicates summed);
+    /// 0 for a row without entries.
+    pub fn row_sizes(&self, jv: &[f64]) -> Vec<f64> {
+        let mut sizes = vec![0.0; self.weight.len()];
+        for r in &self.rows {
+            sizes[r.row] = r.values(jv).1;
+        }
+        sizes
     }
 
     /// Hessian values for the P entries and, in exact mode, the gradient shift, from the

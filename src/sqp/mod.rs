@@ -320,13 +320,9 @@ impl<'a> Sqp<'a> {
         };
         let q = args.data(self.set.rho_init, 0.0);
         let lam = self.qp.least_squares_multipliers(&q, NEAR_BOUND)?;
-        let mut row_norm = vec![0.0_f64; self.m];
-        for (&(r, _), v) in self.nlp.structure().jac.iter().zip(&jv) {
-            row_norm[r] = row_norm[r].max(v.abs());
-        }
         let largest = lam
             .iter()
-            .zip(&row_norm)
+            .zip(self.convex.row_sizes(&jv))
             .fold(0.0_f64, |a, (l, r)| a.max(l.abs() * r));
         (largest <= MAX_INITIAL_MULTIPLIER).then_some(lam)
     }
