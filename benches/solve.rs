@@ -17,6 +17,7 @@
 
 use criterion::{BenchmarkId, Criterion, SamplingMode, criterion_group, criterion_main};
 use nalgebra::{DMatrix, SymmetricEigen};
+use predyn::Options;
 use predyn::nlp::{Derivatives, Nlp};
 use predyn::problems;
 use predyn::qp::{ElasticQp, QpData};
@@ -58,7 +59,6 @@ fn budget() -> Duration {
 
 fn settings(faer: bool) -> SqpSettings {
     SqpSettings {
-        verbose: false,
         faer_kkt: faer,
         ..Default::default()
     }
@@ -326,14 +326,16 @@ fn bench_sequence(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(200))
         .measurement_time(Duration::from_secs(10));
     let lifting = problems::lifting::Lifting::new(Default::default());
-    let options = |intervals, coarse, guess| SolveOptions {
-        method: Method::HermiteSimpson,
-        intervals,
-        settings: settings(false),
-        params: None,
-        variant: None,
-        coarse,
-        guess,
+    let options = |intervals, coarse: Vec<usize>, start| SolveOptions {
+        solve: Options {
+            method: Method::HermiteSimpson,
+            intervals,
+            coarse,
+            start,
+            sqp: settings(false),
+        },
+        quiet: true,
+        ..Default::default()
     };
     let coarse = run::solve(&lifting, &options(50, Vec::new(), None))
         .expect("lifting runs")

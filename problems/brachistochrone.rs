@@ -34,8 +34,8 @@
 //! would cut off the optimum). θ(0) is weakly determined (at v = 0 it moves only v̇ = g cos θ,
 //! to second order near θ = 0), so it comes out as a few 1e-8 rather than 0.
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Endpoints, Guess, Horizon, Method, Point, Problem, Scalar, Var};
 
 /// Standard gravity, m/s².
 pub const G: f64 = 9.80665;
@@ -47,10 +47,7 @@ pub const ENTRY: super::Entry = super::Entry {
     summary: "fastest frictionless slide from (0, 10) to (10, 5) m (cycloid T* = 1.8016 s)",
     method: Method::HermiteSimpson,
     intervals: 50,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("brachistochrone", o)?;
-        run::solve(&Brachistochrone, o)
-    },
+    run: |o| run::plain(&Brachistochrone, o),
 };
 
 // ANCHOR: problem
@@ -64,9 +61,15 @@ impl Problem for Brachistochrone {
     // ANCHOR: states
     fn states(&self) -> Vec<Var> {
         vec![
-            Var::new("x", "m").scale(10.0),
-            Var::new("y", "m").scale(10.0),
-            Var::new("v", "m/s").scale(10.0),
+            Var::new("x", "m")
+                .scale(10.0)
+                .initial(0.0)
+                .final_value(10.0),
+            Var::new("y", "m")
+                .scale(10.0)
+                .initial(10.0)
+                .final_value(5.0),
+            Var::new("v", "m/s").scale(10.0).initial(0.0),
         ]
     }
     // ANCHOR_END: states
@@ -84,27 +87,11 @@ impl Problem for Brachistochrone {
         }
     }
     // ANCHOR_END: horizon
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(0.0),
-            Var::new("y(0)", "m").equal(10.0),
-            Var::new("v(0)", "m/s").equal(0.0),
-            Var::new("x(tf)", "m").equal(10.0),
-            Var::new("y(tf)", "m").equal(5.0),
-        ]
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        let (s, c) = (u[0].sin(), u[0].cos());
-        dx[0] = x[2] * s;
-        dx[1] = -(x[2] * c);
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        let (s, c) = (at.u[0].sin(), at.u[0].cos());
+        dx[0] = at.x[2] * s;
+        dx[1] = -(at.x[2] * c);
         dx[2] = c * G;
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.x0[1];
-        b[2] = e.x0[2];
-        b[3] = e.xf[0];
-        b[4] = e.xf[1];
     }
     // ANCHOR: terminal_cost
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {

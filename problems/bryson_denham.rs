@@ -36,8 +36,8 @@
 //! default solve gives 8.8888888890. The problem is a convex QP once transcribed; the
 //! initial step box takes 3–6 iterations to let the first step reach it.
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Horizon, Method, Point, Problem, Scalar, Var};
 
 /// The position limit ℓ, m.
 pub const ELL: f64 = 0.1;
@@ -49,10 +49,7 @@ pub const ENTRY: super::Entry = super::Entry {
     summary: "double integrator with x <= 0.1 (Bryson & Ho; analytic J = 80/9)",
     method: Method::HermiteSimpson,
     intervals: 100,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("bryson_denham", o)?;
-        run::solve(&BrysonDenham, o)
-    },
+    run: |o| run::plain(&BrysonDenham, o),
 };
 
 /// The Bryson–Denham problem (every number is in the statement above).
@@ -63,7 +60,13 @@ impl Problem for BrysonDenham {
         "bryson_denham"
     }
     fn states(&self) -> Vec<Var> {
-        vec![Var::new("x", "m").at_most(ELL), Var::new("v", "m/s")]
+        vec![
+            Var::new("x", "m")
+                .at_most(ELL)
+                .initial(0.0)
+                .final_value(0.0),
+            Var::new("v", "m/s").initial(1.0).final_value(-1.0),
+        ]
     }
     fn controls(&self) -> Vec<Var> {
         vec![Var::new("u", "m/s^2")]
@@ -71,32 +74,11 @@ impl Problem for BrysonDenham {
     fn horizon(&self) -> Horizon {
         Horizon::Fixed { t0: 0.0, tf: 1.0 }
     }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(0.0),
-            Var::new("v(0)", "m/s").equal(1.0),
-            Var::new("x(1)", "m").equal(0.0),
-            Var::new("v(1)", "m/s").equal(-1.0),
-        ]
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.x[1];
+        dx[1] = at.u[0];
     }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = x[1];
-        dx[1] = u[0];
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.x0[1];
-        b[2] = e.xf[0];
-        b[3] = e.xf[1];
-    }
-    fn running_cost<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D]) -> D {
-        u[0] * u[0]
-    }
-    fn guess(&self) -> Guess {
-        Guess::Linear {
-            x0: vec![0.0, 1.0],
-            xf: vec![0.0, -1.0],
-            u: vec![0.0],
-        }
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        at.u[0] * at.u[0]
     }
 }

@@ -45,8 +45,8 @@
 //! in the SQP now (`Convexity::Unverified`): HS N = 100 converges in 13 iterations to
 //! 58.8076661.
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Horizon, Method, Point, Problem, Scalar, Var};
 use std::f64::consts::PI;
 
 /// Cart mass, pole mass (kg), pole length (m), gravity (m/s²).
@@ -65,10 +65,7 @@ pub const ENTRY: super::Entry = super::Entry {
     summary: "cart-pole swing-up, 1 m in 2 s, min integral of u^2 (Kelly 2017)",
     method: Method::HermiteSimpson,
     intervals: 100,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("cart_pole", o)?;
-        run::solve(&CartPole, o)
-    },
+    run: |o| run::plain(&CartPole, o),
 };
 
 /// Kelly's cart-pole swing-up (every number is in the statement above).
@@ -80,10 +77,19 @@ impl Problem for CartPole {
     }
     fn states(&self) -> Vec<Var> {
         vec![
-            Var::new("x", "m").bounds(-D_MAX, D_MAX),
-            Var::new("theta", "rad").scale(PI),
-            Var::new("v", "m/s"),
-            Var::new("omega", "rad/s").scale(PI),
+            Var::new("x", "m")
+                .bounds(-D_MAX, D_MAX)
+                .initial(0.0)
+                .final_value(D),
+            Var::new("theta", "rad")
+                .scale(PI)
+                .initial(0.0)
+                .final_value(PI),
+            Var::new("v", "m/s").initial(0.0).final_value(0.0),
+            Var::new("omega", "rad/s")
+                .scale(PI)
+                .initial(0.0)
+                .final_value(0.0),
         ]
     }
     fn controls(&self) -> Vec<Var> {
@@ -92,42 +98,19 @@ impl Problem for CartPole {
     fn horizon(&self) -> Horizon {
         Horizon::Fixed { t0: 0.0, tf: T }
     }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(0.0),
-            Var::new("theta(0)", "rad").equal(0.0),
-            Var::new("v(0)", "m/s").equal(0.0),
-            Var::new("omega(0)", "rad/s").equal(0.0),
-            Var::new("x(T)", "m").equal(D),
-            Var::new("theta(T)", "rad").equal(PI),
-            Var::new("v(T)", "m/s").equal(0.0),
-            Var::new("omega(T)", "rad/s").equal(0.0),
-        ]
-    }
     // ANCHOR: dynamics
-    fn dynamics<Dn: Scalar>(&self, _t: Dn, x: &[Dn], u: &[Dn], _p: &[Dn], dx: &mut [Dn]) {
-        let (q, w, f) = (x[1], x[3], u[0]);
+    fn dynamics<Dn: Scalar>(&self, at: &Point<Dn>, dx: &mut [Dn]) {
+        let (q, w, f) = (at.x[1], at.x[3], at.u[0]);
         let (s, c) = (q.sin(), q.cos());
         let sin2 = s * s;
-        dx[0] = x[2];
+        dx[0] = at.x[2];
         dx[1] = w;
         dx[2] = (s * w * w * (L * M2) + f + c * s * (M2 * G)) / (sin2 * M2 + M1);
         dx[3] =
             -(c * s * w * w * (L * M2) + f * c + s * ((M1 + M2) * G)) / (sin2 * (L * M2) + L * M1);
     }
     // ANCHOR_END: dynamics
-    fn boundary<Dn: Scalar>(&self, e: &Endpoints<Dn>, b: &mut [Dn]) {
-        b[..4].copy_from_slice(e.x0);
-        b[4..].copy_from_slice(e.xf);
-    }
-    fn running_cost<Dn: Scalar>(&self, _t: Dn, _x: &[Dn], u: &[Dn], _p: &[Dn]) -> Dn {
-        u[0] * u[0]
-    }
-    fn guess(&self) -> Guess {
-        Guess::Linear {
-            x0: vec![0.0, 0.0, 0.0, 0.0],
-            xf: vec![D, PI, 0.0, 0.0],
-            u: vec![0.0],
-        }
+    fn running_cost<Dn: Scalar>(&self, at: &Point<Dn>) -> Dn {
+        at.u[0] * at.u[0]
     }
 }

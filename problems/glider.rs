@@ -63,8 +63,8 @@
 //! the robustness study's perturbed guesses the first steps take tf onto its lower bound 0,
 //! where the solve ends `Infeasible` (tests/robustness.rs, `BELOW_FLOOR`).
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Endpoints, Guess, Horizon, Method, Point, Problem, Scalar, Var};
 
 /// Boundary values (COPS).
 pub const X0: f64 = 0.0;
@@ -90,10 +90,7 @@ pub const ENTRY: super::Entry = super::Entry {
     summary: "hang glider range in a thermal (COPS 3.0 glider: trapezoidal N = 100 gives 1255.05)",
     method: Method::Trapezoidal,
     intervals: 100,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("glider", o)?;
-        run::solve(&Glider, o)
-    },
+    run: |o| run::plain(&Glider, o),
 };
 
 /// The COPS hang glider (every number is in the statement above).
@@ -105,12 +102,17 @@ impl Problem for Glider {
     }
     fn states(&self) -> Vec<Var> {
         vec![
-            Var::new("x", "m").at_least(0.0).scale(1000.0),
-            // The altitude varies by 100 m (1000 → 900): its defects are of that order, and a
-            // scale of 1000 made them look ten times smaller than they are.
-            Var::new("y", "m").scale(100.0),
-            Var::new("vx", "m/s").at_least(0.0).scale(10.0),
-            Var::new("vy", "m/s").scale(1.0),
+            Var::new("x", "m").at_least(0.0).scale(1000.0).initial(X0),
+            Var::new("y", "m").scale(100.0).initial(Y0).final_value(YF),
+            Var::new("vx", "m/s")
+                .at_least(0.0)
+                .scale(10.0)
+                .initial(VX0)
+                .final_value(VX0),
+            Var::new("vy", "m/s")
+                .scale(1.0)
+                .initial(VY0)
+                .final_value(VY0),
         ]
     }
     fn controls(&self) -> Vec<Var> {
@@ -127,19 +129,8 @@ impl Problem for Glider {
             scale: Some(100.0),
         }
     }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(X0),
-            Var::new("y(0)", "m").equal(Y0),
-            Var::new("y(tf)", "m").equal(YF),
-            Var::new("vx(0)", "m/s").equal(VX0),
-            Var::new("vx(tf)", "m/s").equal(VX0),
-            Var::new("vy(0)", "m/s").equal(VY0),
-            Var::new("vy(tf)", "m/s").equal(VY0),
-        ]
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        let (px, vx, vy, cl) = (x[0], x[2], x[3], u[0]);
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        let (px, vx, vy, cl) = (at.x[0], at.x[2], at.x[3], at.u[0]);
         let xx = (px / R0 - 2.5).powi(2);
         let ua = (-xx).exp() * (-xx + 1.0) * UC;
         let vyr = vy - ua;
@@ -153,15 +144,6 @@ impl Problem for Glider {
         dx[1] = vy;
         dx[2] = -(lift * vyr + drag * vx) / M;
         dx[3] = (lift * vx - drag * vyr) / M - G;
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.x0[1];
-        b[2] = e.xf[1];
-        b[3] = e.x0[2];
-        b[4] = e.xf[2];
-        b[5] = e.x0[3];
-        b[6] = e.xf[3];
     }
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
         -e.xf[0]

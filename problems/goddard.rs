@@ -56,8 +56,8 @@
 //! a tolerance relative to |f|: a rule meant for linear-quadratic steps, firing at the margin
 //! of rounding.
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Endpoints, Guess, Horizon, Method, Point, Problem, Scalar, Var};
 
 /// Initial altitude, velocity, mass and gravity (COPS).
 pub const H0: f64 = 1.0;
@@ -80,10 +80,7 @@ pub const ENTRY: super::Entry = super::Entry {
     summary: "Goddard rocket, max h(tf) (COPS 3.0 rocket: trapezoidal N = 400 gives 1.01283)",
     method: Method::Trapezoidal,
     intervals: 400,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("goddard", o)?;
-        run::solve(&Goddard, o)
-    },
+    run: |o| run::plain(&Goddard, o),
 };
 
 /// The COPS Goddard rocket (every number is in the statement above).
@@ -95,9 +92,12 @@ impl Problem for Goddard {
     }
     fn states(&self) -> Vec<Var> {
         vec![
-            Var::new("h", "1").at_least(H0),
-            Var::new("v", "1").at_least(0.0).scale(0.1),
-            Var::new("m", "1").bounds(MF, M0),
+            Var::new("h", "1").at_least(H0).initial(H0),
+            Var::new("v", "1").at_least(0.0).scale(0.1).initial(V0),
+            Var::new("m", "1")
+                .bounds(MF, M0)
+                .initial(M0)
+                .final_value(MF),
         ]
     }
     fn controls(&self) -> Vec<Var> {
@@ -112,27 +112,13 @@ impl Problem for Goddard {
             scale: None,
         }
     }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("h(0)", "1").equal(H0),
-            Var::new("v(0)", "1").equal(V0),
-            Var::new("m(0)", "1").equal(M0),
-            Var::new("m(tf)", "1").equal(MF),
-        ]
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        let (h, v, m, thrust) = (x[0], x[1], x[2], u[0]);
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        let (h, v, m, thrust) = (at.x[0], at.x[1], at.x[2], at.u[0]);
         let drag = v * v * DC * ((h - H0) * (-HC / H0)).exp();
         let g = (h / H0).powi(2).recip() * G0;
         dx[0] = v;
         dx[1] = (thrust - drag) / m - g;
         dx[2] = thrust * (-1.0 / C);
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.x0[1];
-        b[2] = e.x0[2];
-        b[3] = e.xf[2];
     }
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
         -e.xf[0]

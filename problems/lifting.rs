@@ -3,7 +3,7 @@
 //! Source: A. Leylavi Shoushtari, "What strategy central nervous system uses to perform a
 //! movement balanced? Biomechatronical simulation of human lifting", Applied Bionics and
 //! Biomechanics 10 (2013) 113–124; made exact by the project's specification
-//! `shared/specs/lifting.md` (section numbers below refer to it).
+//! `problems/lifting/SPEC.md` (section numbers below refer to it).
 //!
 //! ```text
 //! states    q = (q1 ankle, q2 knee, q3 hip, q4 shoulder, q5 elbow)        rad
@@ -53,7 +53,7 @@
 use crate::Scalar;
 use crate::multibody::{Body, DhRow, PlanarChain};
 use crate::run::{self, RunError, SolveOptions, Validate};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Var};
+use crate::{Endpoints, Guess, Horizon, Method, Point, Problem, Var};
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
@@ -465,9 +465,13 @@ impl Problem for Lifting {
                 )
             })
             .collect();
-        v.extend(
-            (0..5).map(|j| Var::new(&format!("qd{} {}", j + 1, JOINTS[j]), "rad/s").scale(2.0)),
-        );
+        // At rest at both ends.
+        v.extend((0..5).map(|j| {
+            Var::new(&format!("qd{} {}", j + 1, JOINTS[j]), "rad/s")
+                .scale(2.0)
+                .initial(0.0)
+                .final_value(0.0)
+        }));
         v
     }
     fn controls(&self) -> Vec<Var> {
@@ -504,15 +508,12 @@ impl Problem for Lifting {
     }
     fn boundary_constraints(&self) -> Vec<Var> {
         let (s, e) = (self.params.wrist_start, self.params.wrist_end);
-        let mut v = vec![
+        vec![
             Var::new("wrist x(0)", "m").equal(s[0]),
             Var::new("wrist y(0)", "m").equal(s[1]),
             Var::new("wrist x(T)", "m").equal(e[0]),
             Var::new("wrist y(T)", "m").equal(e[1]),
-        ];
-        v.extend((0..5).map(|j| Var::new(&format!("qd{}(0)", j + 1), "rad/s").equal(0.0)));
-        v.extend((0..5).map(|j| Var::new(&format!("qd{}(T)", j + 1), "rad/s").equal(0.0)));
-        v
+        ]
     }
     fn horizon(&self) -> Horizon {
         Horizon::Fixed {
@@ -523,14 +524,14 @@ impl Problem for Lifting {
     // ANCHOR_END: declarations
 
     // ANCHOR: model
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[..5].copy_from_slice(&x[5..]);
-        dx[5..].copy_from_slice(&u[..5]);
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[..5].copy_from_slice(&at.x[5..]);
+        dx[5..].copy_from_slice(&at.u[..5]);
     }
 
-    fn path<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], g: &mut [D]) {
-        let (q, qd) = x.split_at(5);
-        let (qdd, tau) = u.split_at(5);
+    fn path<D: Scalar>(&self, at: &Point<D>, g: &mut [D]) {
+        let (q, qd) = at.x.split_at(5);
+        let (qdd, tau) = at.u.split_at(5);
         // One pass over the chain serves the dynamics and every point.
         let motion = self.chain.motion(q, qd, qdd);
         let id = self.chain.inverse_dynamics_of(&motion);
@@ -549,12 +550,10 @@ impl Problem for Lifting {
         let wf = self.chain.point(&e.xf[..5], WRIST, 0.0);
         b[..2].copy_from_slice(&w0);
         b[2..4].copy_from_slice(&wf);
-        b[4..9].copy_from_slice(&e.x0[5..]);
-        b[9..14].copy_from_slice(&e.xf[5..]);
     }
 
-    fn running_cost<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D]) -> D {
-        let tau = &u[5..];
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        let tau = &at.u[5..];
         let reg: D = (0..5)
             .map(|j| (tau[j] / self.params.torque_max[j]).powi(2))
             .sum();

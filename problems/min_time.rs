@@ -35,18 +35,15 @@
 //! the whole horizon. At the switch node the discrete optimum has u = 0 (Simpson's rule
 //! weighs that node), so v there is 1 − h/6, not 1.
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Endpoints, Horizon, Method, Point, Problem, Scalar, Var};
 
 pub const ENTRY: super::Entry = super::Entry {
     name: "min_time",
     summary: "minimum-time rest-to-rest double integrator, |u| <= 1 (bang-bang, tf = 2)",
     method: Method::HermiteSimpson,
     intervals: 50,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("min_time", o)?;
-        run::solve(&MinTime, o)
-    },
+    run: |o| run::plain(&MinTime, o),
 };
 
 /// The minimum-time double integrator (every number is in the statement above).
@@ -57,7 +54,10 @@ impl Problem for MinTime {
         "min_time"
     }
     fn states(&self) -> Vec<Var> {
-        vec![Var::new("x", "m"), Var::new("v", "m/s")]
+        vec![
+            Var::new("x", "m").initial(0.0).final_value(1.0),
+            Var::new("v", "m/s").initial(0.0).final_value(0.0),
+        ]
     }
     fn controls(&self) -> Vec<Var> {
         vec![Var::new("u", "m/s^2").bounds(-1.0, 1.0)]
@@ -71,32 +71,11 @@ impl Problem for MinTime {
             scale: None,
         }
     }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(0.0),
-            Var::new("v(0)", "m/s").equal(0.0),
-            Var::new("x(tf)", "m").equal(1.0),
-            Var::new("v(tf)", "m/s").equal(0.0),
-        ]
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = x[1];
-        dx[1] = u[0];
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.x0[1];
-        b[2] = e.xf[0];
-        b[3] = e.xf[1];
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.x[1];
+        dx[1] = at.u[0];
     }
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
         e.tf
-    }
-    fn guess(&self) -> Guess {
-        Guess::Linear {
-            x0: vec![0.0, 0.0],
-            xf: vec![1.0, 0.0],
-            u: vec![0.0],
-        }
     }
 }

@@ -2,7 +2,7 @@
 //! to [`registered_problems!`](crate::registered_problems).
 
 use crate::Method;
-use crate::run::{RunError, SolveOptions};
+use crate::run::{Run, RunError, SolveOptions};
 
 // ANCHOR: modules
 pub mod block_move;
@@ -24,7 +24,7 @@ pub struct Entry {
     pub summary: &'static str,
     pub method: Method,
     pub intervals: usize,
-    pub run: fn(&SolveOptions) -> Result<crate::run::Run, RunError>,
+    pub run: fn(&SolveOptions) -> Result<Run, RunError>,
 }
 // ANCHOR_END: entry
 

@@ -32,8 +32,8 @@
 //! 7–12 iterations. At the switch node the discrete optimum has F = 0, so v there is
 //! 5 − 25 h/6 (4.9667 m/s), not 5.
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Endpoints, Horizon, Method, Point, Problem, Scalar, Var};
 
 /// Block mass (kg) and force limit (N).
 pub const MASS: f64 = 2.0;
@@ -44,10 +44,7 @@ pub const ENTRY: super::Entry = super::Entry {
     summary: "2 kg block, |F| <= 50 N, minimum time over 1 m (OpenSim Moco; tf = 0.4 s)",
     method: Method::HermiteSimpson,
     intervals: 50,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("sliding_mass", o)?;
-        run::solve(&SlidingMass, o)
-    },
+    run: |o| run::plain(&SlidingMass, o),
 };
 
 /// Moco's sliding mass (every number is in the statement above).
@@ -59,8 +56,14 @@ impl Problem for SlidingMass {
     }
     fn states(&self) -> Vec<Var> {
         vec![
-            Var::new("x", "m").bounds(-5.0, 5.0),
-            Var::new("v", "m/s").bounds(-50.0, 50.0),
+            Var::new("x", "m")
+                .bounds(-5.0, 5.0)
+                .initial(0.0)
+                .final_value(1.0),
+            Var::new("v", "m/s")
+                .bounds(-50.0, 50.0)
+                .initial(0.0)
+                .final_value(0.0),
         ]
     }
     fn controls(&self) -> Vec<Var> {
@@ -75,32 +78,11 @@ impl Problem for SlidingMass {
             scale: None,
         }
     }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x(0)", "m").equal(0.0),
-            Var::new("v(0)", "m/s").equal(0.0),
-            Var::new("x(tf)", "m").equal(1.0),
-            Var::new("v(tf)", "m/s").equal(0.0),
-        ]
-    }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = x[1];
-        dx[1] = u[0] / MASS;
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.x0[1];
-        b[2] = e.xf[0];
-        b[3] = e.xf[1];
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.x[1];
+        dx[1] = at.u[0] / MASS;
     }
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
         e.tf
-    }
-    fn guess(&self) -> Guess {
-        Guess::Linear {
-            x0: vec![0.0, 0.0],
-            xf: vec![1.0, 0.0],
-            u: vec![0.0],
-        }
     }
 }

@@ -27,18 +27,15 @@
 //! in 4–5 iterations to 1.0479215266 (trapezoidal N = 100, the published value's
 //! discretisation) and to 1.0478069082 with Hermite–Simpson.
 
-use crate::run::{self, RunError, SolveOptions};
-use crate::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use crate::run;
+use crate::{Guess, Horizon, Method, Point, Problem, Scalar, Var};
 
 pub const ENTRY: super::Entry = super::Entry {
     name: "van_der_pol",
     summary: "Van der Pol regulation over 2 s (Bocop/OptimalControl.jl: trapezoidal N = 100 gives 1.047921)",
     method: Method::Trapezoidal,
     intervals: 100,
-    run: |o: &SolveOptions| -> Result<run::Run, RunError> {
-        run::no_params_or_variant("van_der_pol", o)?;
-        run::solve(&VanDerPol, o)
-    },
+    run: |o| run::plain(&VanDerPol, o),
 };
 
 /// The Van der Pol regulation problem (every number is in the statement above).
@@ -49,7 +46,10 @@ impl Problem for VanDerPol {
         "van_der_pol"
     }
     fn states(&self) -> Vec<Var> {
-        vec![Var::new("x1", "1"), Var::new("x2", "1")]
+        vec![
+            Var::new("x1", "1").initial(1.0),
+            Var::new("x2", "1").initial(0.0),
+        ]
     }
     fn controls(&self) -> Vec<Var> {
         vec![Var::new("u", "1")]
@@ -57,22 +57,12 @@ impl Problem for VanDerPol {
     fn horizon(&self) -> Horizon {
         Horizon::Fixed { t0: 0.0, tf: 2.0 }
     }
-    fn boundary_constraints(&self) -> Vec<Var> {
-        vec![
-            Var::new("x1(0)", "1").equal(1.0),
-            Var::new("x2(0)", "1").equal(0.0),
-        ]
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.x[1];
+        dx[1] = (-(at.x[0] * at.x[0]) + 1.0) * at.x[1] - at.x[0] + at.u[0];
     }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = x[1];
-        dx[1] = (-(x[0] * x[0]) + 1.0) * x[1] - x[0] + u[0];
-    }
-    fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
-        b[0] = e.x0[0];
-        b[1] = e.x0[1];
-    }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
-        (x[0] * x[0] + x[1] * x[1] + u[0] * u[0]) * 0.5
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        (at.x[0] * at.x[0] + at.x[1] * at.x[1] + at.u[0] * at.u[0]) * 0.5
     }
     fn guess(&self) -> Guess {
         Guess::Constant {

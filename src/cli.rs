@@ -1,5 +1,6 @@
 //! The `predyn` command line: `list`, `solve NAME`, `show DIR`, `table`.
 
+use crate::Options;
 use crate::problems::{self, REGISTRY};
 use crate::run::{self, RunError, SolveOptions};
 use crate::solution::Solution;
@@ -205,20 +206,21 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
                 ))
             })?;
             let _ = std::fs::remove_file(&probe);
-            let settings = SqpSettings {
-                tol,
-                max_iter,
-                verbose: !quiet,
-                ..Default::default()
-            };
             let opts = SolveOptions {
-                method,
-                intervals,
-                settings,
+                solve: Options {
+                    method,
+                    intervals,
+                    coarse: meshes,
+                    start: guess,
+                    sqp: SqpSettings {
+                        tol,
+                        max_iter,
+                        ..Default::default()
+                    },
+                },
                 params,
                 variant,
-                coarse: meshes,
-                guess,
+                quiet,
             };
             let run = (entry.run)(&opts)?;
             run::write(&run, &dir)?;

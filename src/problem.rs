@@ -18,7 +18,9 @@ use crate::Scalar;
 /// One named quantity of a problem: a state, control, parameter or constraint.
 ///
 /// Bounds default to unbounded; `scale` (a typical magnitude) defaults to one derived from the
-/// bounds. Equal bounds make an equality.
+/// bounds. Equal bounds make an equality. A state may also declare its values at the ends of
+/// the horizon ([`Var::initial`], [`Var::final_value`]): they are imposed on the first and last
+/// point's state, so that [`Problem::boundary`] is left for conditions that couple quantities.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Var {
     pub name: String,
@@ -26,6 +28,10 @@ pub struct Var {
     pub lower: f64,
     pub upper: f64,
     pub scale: Option<f64>,
+    /// Bounds of a state at `t0` (within `lower..=upper`), if declared.
+    pub initial: Option<(f64, f64)>,
+    /// Bounds of a state at `tf`, if declared.
+    pub terminal: Option<(f64, f64)>,
 }
 
 impl Var {
@@ -37,6 +43,8 @@ impl Var {
             lower: f64::NEG_INFINITY,
             upper: f64::INFINITY,
             scale: None,
+            initial: None,
+            terminal: None,
         }
     }
     /// Bounded by `lower ≤ v ≤ upper` (use ±infinity for a one-sided bound).
@@ -61,6 +69,40 @@ impl Var {
     pub fn scale(mut self, scale: f64) -> Self {
         self.scale = Some(scale);
         self
+    }
+    /// A state's value at `t0`.
+    pub fn initial(self, value: f64) -> Self {
+        self.initial_bounds(value, value)
+    }
+    /// Bounds of a state's value at `t0` (use ±infinity for a one-sided bound).
+    pub fn initial_bounds(mut self, lower: f64, upper: f64) -> Self {
+        self.initial = Some((lower, upper));
+        self
+    }
+    /// A state's value at `tf`.
+    pub fn final_value(self, value: f64) -> Self {
+        self.final_bounds(value, value)
+    }
+    /// Bounds of a state's value at `tf` (use ±infinity for a one-sided bound).
+    pub fn final_bounds(mut self, lower: f64, upper: f64) -> Self {
+        self.terminal = Some((lower, upper));
+        self
+    }
+    fn within(&self, end: Option<(f64, f64)>) -> (f64, f64) {
+        match end {
+            Some((l, u)) => (l.max(self.lower), u.min(self.upper)),
+            None => (self.lower, self.upper),
+        }
+    }
+    /// A value to start from when nothing better is known: the middle of two finite bounds,
+    /// else the finite one, else 0.
+    pub fn middle(bounds: (f64, f64)) -> f64 {
+        match (bounds.0.is_finite(), bounds.1.is_finite()) {
+            (true, true) => 0.5 * (bounds.0 + bounds.1),
+            (true, false) => bounds.0,
+            (false, true) => bounds.1,
+            _ => 0.0,
+        }
     }
     /// The scale actually used: the given one, else the largest finite bound magnitude, else 1.
     ///
@@ -135,11 +177,11 @@ pub enum Guess {
         xf: Vec<f64>,
         u: Vec<f64>,
     },
-    /// Any function of time `t` returning `(x, u)`.
+    /// Any function of the (absolute) time `t ∈ [t0, tf]` returning `(x, u)`.
     Function(GuessFn),
 }
 
-/// A guess as a function of time returning `(x, u)`.
+/// A guess as a function of the absolute time `t` returning `(x, u)`.
 pub type GuessFn = Box<dyn Fn(f64) -> (Vec<f64>, Vec<f64>) + Send + Sync>;
 
 impl Guess {
@@ -155,6 +197,39 @@ impl Guess {
             Guess::Function(f) => f(t),
         }
     }
+    /// The guess made from declarations alone ([`Problem::guess`]'s default): each state
+    /// linear from its declared initial value to its declared final value (an end without one
+    /// takes the other's; a state without either the middle of its bounds), each control at
+    /// the middle of its bounds ([`Var::middle`]).
+    pub fn from_declarations(states: &[Var], controls: &[Var]) -> Guess {
+        let end = |v: &Var, first: Option<(f64, f64)>, other: Option<(f64, f64)>| {
+            Var::middle(v.within(first.or(other)))
+        };
+        Guess::Linear {
+            x0: states
+                .iter()
+                .map(|v| end(v, v.initial, v.terminal))
+                .collect(),
+            xf: states
+                .iter()
+                .map(|v| end(v, v.terminal, v.initial))
+                .collect(),
+            u: controls
+                .iter()
+                .map(|v| Var::middle((v.lower, v.upper)))
+                .collect(),
+        }
+    }
+}
+
+/// What a model function sees at one point of the trajectory: the time, the states, the
+/// controls and the parameters.
+#[derive(Clone, Copy, Debug)]
+pub struct Point<'a, D> {
+    pub t: D,
+    pub x: &'a [D],
+    pub u: &'a [D],
+    pub p: &'a [D],
 }
 
 /// The endpoint quantities a boundary constraint or terminal cost sees.
@@ -202,29 +277,27 @@ pub trait Problem: Send + Sync {
     }
     /// Fixed or free final time.
     fn horizon(&self) -> Horizon;
-    /// Initial guess of states and controls.
-    fn guess(&self) -> Guess;
-    /// Initial guess of the parameters (default: midpoint of finite bounds, else 0).
+    /// Initial guess of states and controls (default: [`Guess::from_declarations`], linear
+    /// between the states' declared endpoint values).
+    fn guess(&self) -> Guess {
+        Guess::from_declarations(&self.states(), &self.controls())
+    }
+    /// Initial guess of the parameters (default: the middle of their bounds, [`Var::middle`]).
     fn parameter_guess(&self) -> Vec<f64> {
         self.parameters()
             .iter()
-            .map(|v| match (v.lower.is_finite(), v.upper.is_finite()) {
-                (true, true) => 0.5 * (v.lower + v.upper),
-                (true, false) => v.lower,
-                (false, true) => v.upper,
-                _ => 0.0,
-            })
+            .map(|v| Var::middle((v.lower, v.upper)))
             .collect()
     }
 
     /// Explicit dynamics `dx = f(t, x, u, p)`.
-    fn dynamics<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], dx: &mut [D]);
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]);
     /// Path constraint values `g(t, x, u, p)`.
-    fn path<D: Scalar>(&self, _t: D, _x: &[D], _u: &[D], _p: &[D], _g: &mut [D]) {}
+    fn path<D: Scalar>(&self, _at: &Point<D>, _g: &mut [D]) {}
     /// Boundary constraint values `b(t0, tf, x(t0), x(tf), p)`.
     fn boundary<D: Scalar>(&self, _e: &Endpoints<D>, _b: &mut [D]) {}
     /// Running (Lagrange) cost integrand `L(t, x, u, p)`.
-    fn running_cost<D: Scalar>(&self, _t: D, _x: &[D], _u: &[D], _p: &[D]) -> D {
+    fn running_cost<D: Scalar>(&self, _at: &Point<D>) -> D {
         D::zero()
     }
     /// Terminal (Mayer) cost `Φ(t0, tf, x(t0), x(tf), p)`.
@@ -282,6 +355,7 @@ pub fn check_declarations<P: Problem>(p: &P) -> Result<(), DefinitionError> {
                     v.lower, v.upper
                 )));
             }
+            check_endpoint_values(kind, v)?;
             if let Some(s) = v.scale
                 && !(s > 0.0 && s.is_finite())
             {
@@ -334,6 +408,53 @@ pub fn check_declarations<P: Problem>(p: &P) -> Result<(), DefinitionError> {
                     "the free final time's guess {guess} (within its bounds [{lower}, {upper}]) is not after t0 = {t0}"
                 )));
             }
+        }
+    }
+    Ok(())
+}
+
+/// The boundary constraints that the states' endpoint values make, after the declared ones,
+/// state by state (at `t0`, then at `tf`), each with its end (`false` at `t0`, `true` at
+/// `tf`) and its state's index.
+///
+/// They are constraint rows of the NLP rather than equal bounds of the end points' variables:
+/// a variable fixed by its bounds leaves the interior-point QP solver no interior, and the
+/// subproblems then take more iterations (lifting HS N = 50: 50 SQP iterations instead of 33).
+pub(crate) fn endpoint_constraints(states: &[Var]) -> Vec<(Var, bool, usize)> {
+    let mut rows = Vec::new();
+    for (i, v) in states.iter().enumerate() {
+        for (end, bounds, label) in [(false, v.initial, "t0"), (true, v.terminal, "tf")] {
+            if let Some((lo, hi)) = bounds {
+                let row = Var::new(&format!("{}({label})", v.name), &v.unit).bounds(lo, hi);
+                rows.push((row, end, i));
+            }
+        }
+    }
+    rows
+}
+
+/// Endpoint values are for states only, and must be numbers within the state's bounds.
+// Negated comparisons on purpose: a NaN must fail every check.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
+fn check_endpoint_values(kind: &str, v: &Var) -> Result<(), DefinitionError> {
+    for (end, bounds) in [("initial", v.initial), ("final", v.terminal)] {
+        let Some((lo, hi)) = bounds else { continue };
+        let what = format!("{kind} '{}'", v.name);
+        if kind != "state" {
+            return Err(DefinitionError(format!(
+                "{what} declares an {end} value: only states have values at the ends of the horizon (a boundary constraint couples other quantities)"
+            )));
+        }
+        if !(lo <= hi) {
+            return Err(DefinitionError(format!(
+                "{what} has {end} bounds [{lo}, {hi}]: they must be numbers with lower ≤ upper"
+            )));
+        }
+        if !(lo <= v.upper && hi >= v.lower) || lo == f64::INFINITY || hi == f64::NEG_INFINITY {
+            return Err(DefinitionError(format!(
+                "{what} has {end} value(s) [{lo}, {hi}] {} outside its bounds [{}, {}]",
+                v.unit, v.lower, v.upper
+            )));
         }
     }
     Ok(())
@@ -475,17 +596,17 @@ impl<P: Problem> Problem for Perturbed<'_, P> {
             .map(|((g, v), r)| g + self.amplitude * v.effective_scale() * r)
             .collect()
     }
-    fn dynamics<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], dx: &mut [D]) {
-        self.inner.dynamics(t, x, u, p, dx)
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        self.inner.dynamics(at, dx)
     }
-    fn path<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], g: &mut [D]) {
-        self.inner.path(t, x, u, p, g)
+    fn path<D: Scalar>(&self, at: &Point<D>, g: &mut [D]) {
+        self.inner.path(at, g)
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
         self.inner.boundary(e, b)
     }
-    fn running_cost<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D]) -> D {
-        self.inner.running_cost(t, x, u, p)
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        self.inner.running_cost(at)
     }
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
         self.inner.terminal_cost(e)
@@ -523,5 +644,58 @@ mod tests {
         let (x, u) = g.at(1.5, 1.0, 3.0);
         assert_eq!(x, vec![0.25, 7.5]);
         assert_eq!(u, vec![3.0]);
+    }
+
+    #[test]
+    fn the_default_guess_runs_between_the_declared_endpoint_values() {
+        let states = [
+            Var::new("x", "m").initial(1.0).final_value(3.0),
+            Var::new("v", "m/s").final_value(2.0),
+            Var::new("w", "1").bounds(0.0, 4.0),
+        ];
+        let controls = [Var::new("u", "N").bounds(-1.0, 3.0), Var::new("f", "N")];
+        let g = Guess::from_declarations(&states, &controls);
+        let (x, u) = g.at(0.5, 0.0, 1.0);
+        assert_eq!(x, vec![2.0, 2.0, 2.0]);
+        assert_eq!(u, vec![1.0, 0.0]);
+    }
+
+    #[test]
+    fn endpoint_values_become_boundary_rows_state_by_state() {
+        let states = [
+            Var::new("x", "m").initial(0.0).final_value(1.0),
+            Var::new("v", "m/s"),
+            Var::new("y", "m").final_bounds(-1.0, 2.0),
+        ];
+        let rows: Vec<(String, (f64, f64), bool, usize)> = endpoint_constraints(&states)
+            .into_iter()
+            .map(|(v, end, i)| (v.name, (v.lower, v.upper), end, i))
+            .collect();
+        assert_eq!(
+            rows,
+            vec![
+                ("x(t0)".into(), (0.0, 0.0), false, 0),
+                ("x(tf)".into(), (1.0, 1.0), true, 0),
+                ("y(tf)".into(), (-1.0, 2.0), true, 2),
+            ]
+        );
+    }
+
+    #[test]
+    fn endpoint_values_belong_to_states_within_their_bounds() {
+        let control = Var::new("u", "N").initial(1.0);
+        let err = check_endpoint_values("control", &control).unwrap_err();
+        assert!(
+            err.0.contains("only states have values at the ends"),
+            "{err}"
+        );
+        let outside = Var::new("x", "m").bounds(0.0, 1.0).final_value(2.0);
+        let err = check_endpoint_values("state", &outside).unwrap_err();
+        assert!(err.0.contains("outside its bounds [0, 1]"), "{err}");
+        let reversed = Var::new("x", "m").initial_bounds(1.0, 0.0);
+        assert!(check_endpoint_values("state", &reversed).is_err());
+        let nan = Var::new("x", "m").initial(f64::NAN);
+        assert!(check_endpoint_values("state", &nan).is_err());
+        assert!(check_endpoint_values("state", &Var::new("x", "m").initial(0.5)).is_ok());
     }
 }

@@ -9,10 +9,11 @@
 //! values are truncated to about 6 digits; independent values (a separate interior-point solve
 //! of the same discretisation) and analytic values have 10 or more.
 
+use crate::Options;
 use crate::problems;
 use crate::run::{RunError, SolveOptions};
 use crate::solution::Solution;
-use crate::sqp::{SqpSettings, SqpStatus};
+use crate::sqp::SqpStatus;
 use crate::transcription::Method;
 
 /// One comparison of a solve with a known value.
@@ -111,16 +112,9 @@ pub fn references_of(problem: &str) -> impl Iterator<Item = &'static Reference> 
 pub fn solve(problem: &str, method: Method, intervals: usize) -> Result<Solution, RunError> {
     let entry = problems::find(problem)?;
     let opts = SolveOptions {
-        method,
-        intervals,
-        settings: SqpSettings {
-            verbose: false,
-            ..Default::default()
-        },
-        params: None,
-        variant: None,
-        coarse: Vec::new(),
-        guess: None,
+        solve: Options::default().method(method).intervals(intervals),
+        quiet: true,
+        ..Default::default()
     };
     Ok((entry.run)(&opts)?.solution)
 }

@@ -1,33 +1,26 @@
-//! Solving a registered problem end to end: transcribe (by collocation, or with B-splines
-//! for a second-order problem), solve, collect, plot.
+//! The application's solve of a registered problem: the library's [`crate::solve_with`] with
+//! the command line's options (a parameter file, a variant, the iteration log), then the
+//! problem's figures and report.
 
 use crate::Problem;
-use crate::nlp::Nlp;
-use crate::problem::DefinitionError;
+use crate::log::PrintLog;
 use crate::solution::{Solution, SolutionError};
-use crate::sqp::{self, Observer, PrintLog, SqpResult, SqpSettings};
-use crate::transcription::spline::{SecondOrder, SplineMesh, SplineTranscription};
-use crate::transcription::{Method, Transcription};
+use crate::transcription::spline::{SecondOrder, SplineMesh};
+use crate::{Error, Options};
 use serde::de::DeserializeOwned;
 use std::path::{Path, PathBuf};
 
-/// How to solve a problem.
-#[derive(Clone, Debug)]
+/// How the command line solves a registered problem.
+#[derive(Clone, Debug, Default)]
 pub struct SolveOptions {
-    pub method: Method,
-    pub intervals: usize,
-    pub settings: SqpSettings,
+    /// The library's options: method, mesh, mesh sequence, start, SQP settings.
+    pub solve: Options,
     /// A TOML file overriding the problem's parameters.
     pub params: Option<PathBuf>,
     /// A named alternative formulation offered by the problem.
     pub variant: Option<String>,
-    /// Meshes (numbers of intervals) solved before `intervals`, in order, each solve starting
-    /// from the last one's solution (mesh sequencing; [`solve`] says what happens when the
-    /// last fails). Empty: `intervals` only.
-    pub coarse: Vec<usize>,
-    /// A solution of the same problem that the first solve starts from instead of the
-    /// problem's guess ([`Transcription::starting_from`]).
-    pub guess: Option<Solution>,
+    /// No iteration log.
+    pub quiet: bool,
 }
 
 /// What a solve produced.
@@ -56,6 +49,15 @@ pub enum RunError {
     Output(#[from] SolutionError),
     #[error("cannot draw figure {name}: {message}")]
     Plot { name: String, message: String },
+}
+
+impl From<Error> for RunError {
+    fn from(e: Error) -> Self {
+        match e {
+            Error::Definition { problem, message } => RunError::Definition { problem, message },
+            Error::Options(m) => RunError::Option(m),
+        }
+    }
 }
 
 /// Parameters that can check their own physical ranges.
@@ -132,121 +134,18 @@ pub fn no_params_or_variant(name: &str, opts: &SolveOptions) -> Result<(), RunEr
     Ok(())
 }
 
-/// Transcribes and solves `problem`, collecting the solution and its trajectory figure.
-///
-/// The problem's declarations and its guess are checked first ([`Transcription::try_new`],
-/// [`Transcription::check_guess`]): an ill-defined problem is a [`RunError::Definition`]
-/// before any solve; a guess outside the bounds is clipped, with a warning printed (unless
-/// quiet) and kept in [`Solution::warnings`].
-///
-/// With [`SolveOptions::coarse`] meshes, each is solved in turn and the next starts from its
-/// solution, even a failed one (its best iterate); the solution returned is the last mesh's,
-/// with the others in [`Solution::stages`]. If the last mesh's solve from a coarse solution
-/// fails, the last mesh is solved again as without coarse meshes (from
-/// [`SolveOptions::guess`] or the problem's guess), and the failed solve joins the stages
-/// with a warning: a coarse solution is a shortcut, never a reason to fail where the direct
-/// solve would not. With [`SolveOptions::guess`], the first solve starts from it. A solve
-/// started from a solution clips what its interpolation puts past a bound without a
-/// warning, and starts from least-squares multipliers
-/// ([`SqpSettings::least_squares_multipliers`]).
-pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
-    let meshes: Vec<usize> = opts
-        .coarse
-        .iter()
-        .copied()
-        .chain([opts.intervals])
-        .collect();
-    let mut start = opts.guess.clone();
-    let mut stages = Vec::new();
-    for (k, &n) in meshes.iter().enumerate() {
-        if meshes.len() > 1 && opts.settings.verbose {
-            eprintln!(
-                "mesh {} of {}: {} with {n} intervals{}",
-                k + 1,
-                meshes.len(),
-                opts.method.short(),
-                if start.is_some() {
-                    " from the last solution"
-                } else {
-                    ""
-                }
-            );
-        }
-        let (solution, warnings) = solve_mesh(problem, opts, n, start.as_ref())?;
-        if k + 1 < meshes.len() {
-            stages.push(crate::solution::Stage::of(&solution));
-            start = Some(solution);
-            continue;
-        }
-        if k == 0 || solution.status.is_success() {
-            return finish(Solution { stages, ..solution }, warnings);
-        }
-        if opts.settings.verbose {
-            eprintln!(
-                "the solve from the coarse solution ended {:?}: {} with {n} intervals again, as without coarse meshes",
-                solution.status,
-                opts.method.short()
-            );
-        }
-        let (direct, mut warnings) = solve_mesh(problem, opts, n, opts.guess.as_ref())?;
-        let from = if opts.guess.is_some() {
-            "the given start"
-        } else {
-            "the problem's guess"
-        };
-        let coarse = format!("{} N = {}", opts.method.short(), meshes[k - 1]);
-        let direct_kept = direct.status.is_success() || direct.kkt.max() <= solution.kkt.max();
-        warnings.push(if direct_kept {
-            format!(
-                "the solve from {coarse}'s solution ended {:?} after {} iterations; this is the solve from {from}",
-                solution.status, solution.iterations
-            )
-        } else {
-            format!(
-                "the solve from {coarse}'s solution ended {:?}; so did the solve from {from} ({:?} after {} iterations, further from a KKT point)",
-                solution.status, direct.status, direct.iterations
-            )
-        });
-        let (kept, other) = if direct_kept {
-            (direct, solution)
-        } else {
-            (solution, direct)
-        };
-        stages.push(crate::solution::Stage::of(&other));
-        return finish(Solution { stages, ..kept }, warnings);
-    }
-    unreachable!("the mesh list ends with `intervals`")
+/// The run of a problem without parameters or variants: [`solve`] after refusing both.
+pub fn plain<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
+    no_params_or_variant(problem.name(), opts)?;
+    solve(problem, opts)
 }
 
-/// Solves `problem` on `n` intervals from `start` (the problem's guess when `None`), with
-/// the warnings its guess gave.
-fn solve_mesh<P: Problem>(
-    problem: &P,
-    opts: &SolveOptions,
-    n: usize,
-    start: Option<&Solution>,
-) -> Result<(Solution, Vec<String>), RunError> {
-    let (tr, warnings) = checked(problem, || {
-        let mut tr = Transcription::try_new(problem, opts.method, n)?;
-        if let Some(s) = start {
-            tr = tr.starting_from(s)?;
-        }
-        let mut warnings = tr.check_guess()?;
-        // A solution within its bounds, interpolated, overshoots them only by the
-        // interpolation's error: its clipping is no news.
-        if start.is_some() {
-            warnings.clear();
-        }
-        Ok((tr, warnings))
-    })?;
-    // From a solution, zero multipliers would make the first subproblems all but linear
-    // (a minimum-time objective: steps to the step box, away from the optimum).
-    let settings = SqpSettings {
-        least_squares_multipliers: opts.settings.least_squares_multipliers || start.is_some(),
-        ..opts.settings.clone()
-    };
-    let result = solve_nlp(&tr, &warnings, &settings);
-    Ok((Solution::new(&tr, &result), warnings))
+/// Solves `problem` by the library's [`crate::solve_with`], printing the iteration log
+/// unless quiet, and draws its trajectory figure.
+pub fn solve<P: Problem>(problem: &P, opts: &SolveOptions) -> Result<Run, RunError> {
+    let mut log = PrintLog { quiet: opts.quiet };
+    let solution = crate::solve_with(problem, &opts.solve, &mut log)?;
+    finish(solution)
 }
 
 /// The coarse meshes the command line solves before `intervals` when given no others: the
@@ -263,74 +162,20 @@ pub fn default_sequence(default_intervals: usize, intervals: usize) -> Vec<usize
 }
 
 /// Transcribes `problem` with B-spline positions on `mesh`
-/// ([`crate::transcription::spline`]) and solves it like [`solve`]; `opts.method` and
-/// `opts.intervals` do not apply.
+/// ([`crate::transcription::spline`]) and solves it like [`solve`]; the method and mesh of
+/// `opts` do not apply.
 pub fn solve_spline<P: SecondOrder>(
     problem: &P,
     mesh: &SplineMesh,
     opts: &SolveOptions,
 ) -> Result<Run, RunError> {
-    if opts.guess.is_some() || !opts.coarse.is_empty() {
-        return Err(RunError::Option(format!(
-            "a starting solution and mesh sequencing apply to collocation only, not to the B-spline transcription of '{}'",
-            problem.name()
-        )));
-    }
-    let (tr, warnings) = checked(problem, || {
-        let tr = SplineTranscription::try_new(problem, mesh.clone())?;
-        let warnings = tr.check_guess()?;
-        Ok((tr, warnings))
-    })?;
-    let result = solve_nlp(&tr, &warnings, &opts.settings);
-    finish(tr.solution(&result), warnings)
+    let mut log = PrintLog { quiet: opts.quiet };
+    let solution = crate::solve::solve_spline(problem, mesh, &opts.solve, &mut log)?;
+    finish(solution)
 }
 
-/// Runs `build` (a transcription and the check of its guess), turning a definition error or
-/// a panic of a problem function into a [`RunError::Definition`].
-fn checked<P: Problem, T>(
-    problem: &P,
-    build: impl FnOnce() -> Result<T, DefinitionError>,
-) -> Result<T, RunError> {
-    let definition = |e: DefinitionError| RunError::Definition {
-        problem: problem.name().to_string(),
-        message: e.0,
-    };
-    // A problem function that panics (typically by writing more outputs than it declares)
-    // does so at the first evaluations, here: it becomes an error that says which sizes
-    // were declared.
-    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(build)) {
-        Ok(r) => r.map_err(definition),
-        Err(payload) => {
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "(no message)".into());
-            let count = |n: usize, one: &str| format!("{n} {one}{}", if n == 1 { "" } else { "s" });
-            Err(definition(DefinitionError(format!(
-                "a problem function panicked: {what}; dynamics, path and boundary must write only their declared outputs ({}, {}, {})",
-                count(problem.states().len(), "state"),
-                count(problem.path_constraints().len(), "path constraint"),
-                count(problem.boundary_constraints().len(), "boundary constraint"),
-            ))))
-        }
-    }
-}
-
-/// Solves a transcribed problem, printing the guess's warnings first (unless quiet).
-fn solve_nlp(nlp: &dyn Nlp, warnings: &[String], settings: &SqpSettings) -> SqpResult {
-    let mut log = PrintLog {
-        quiet: !settings.verbose,
-    };
-    for w in warnings {
-        log.warn(w);
-    }
-    sqp::solve(nlp, settings, &mut log)
-}
-
-/// The run of a solution: its warnings and its trajectory figure.
-fn finish(mut solution: Solution, warnings: Vec<String>) -> Result<Run, RunError> {
-    solution.warnings = warnings;
+/// The run of a solution: the solution and its trajectory figure.
+fn finish(solution: Solution) -> Result<Run, RunError> {
     let svg = crate::plot::trajectory_svg(&solution).map_err(|message| RunError::Plot {
         name: "trajectory.svg".into(),
         message,

@@ -76,7 +76,7 @@ pub struct Solution {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spline: Option<SplineTrajectory>,
     /// The solves before this one, in order: those on coarser meshes it started from (mesh
-    /// sequencing, [`crate::run::SolveOptions::coarse`]) and, when [`crate::run::solve`]
+    /// sequencing, [`crate::Options::coarse`]) and, when [`crate::solve_with`]
     /// solved the last mesh again, the attempt it did not keep (a warning says so).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub stages: Vec<Stage>,

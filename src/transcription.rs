@@ -21,7 +21,8 @@ use crate::Scalar;
 use crate::derivatives::{self, LocalFunction, LocalPattern};
 use crate::nlp::{Derivatives, EvalError, Nlp, Structure};
 use crate::problem::{
-    DefinitionError, Endpoints, Guess, Horizon, KINDS, Problem, Var, check_declarations,
+    DefinitionError, Endpoints, Guess, Horizon, KINDS, Point, Problem, Var, check_declarations,
+    endpoint_constraints,
 };
 use crate::solution::Solution;
 use serde::{Deserialize, Serialize};
@@ -90,10 +91,11 @@ impl<P: Problem> LocalFunction for PointFn<'_, P> {
         let p = &rest[..np];
         let (fx, rest) = out.split_at_mut(nx);
         let (g, l) = rest.split_at_mut(ng);
-        self.problem.dynamics(t, x, u, p, fx);
+        let at = Point { t, x, u, p };
+        self.problem.dynamics(&at, fx);
         fx.iter_mut().for_each(|v| *v *= dur);
-        self.problem.path(t, x, u, p, g);
-        l[0] = self.problem.running_cost(t, x, u, p) * dur;
+        self.problem.path(&at, g);
+        l[0] = self.problem.running_cost(&at) * dur;
     }
 }
 
@@ -105,6 +107,8 @@ struct BoundaryFn<'a, P> {
     nx: usize,
     np: usize,
     nb: usize,
+    /// The rows of the states' endpoint values, after the problem's own: `(at tf, state)`.
+    ends: Vec<(bool, usize)>,
 }
 
 impl<P: Problem> LocalFunction for BoundaryFn<'_, P> {
@@ -129,7 +133,11 @@ impl<P: Problem> LocalFunction for BoundaryFn<'_, P> {
             p: &w[2 * nx..2 * nx + np],
         };
         let (b, phi) = out.split_at_mut(self.nb);
-        self.problem.boundary(&e, b);
+        let (declared, ends) = b.split_at_mut(self.nb - self.ends.len());
+        self.problem.boundary(&e, declared);
+        for (v, &(end, i)) in ends.iter_mut().zip(&self.ends) {
+            *v = if end { e.xf[i] } else { e.x0[i] };
+        }
         phi[0] = self.problem.terminal_cost(&e);
     }
 }
@@ -178,6 +186,8 @@ pub struct Transcription<'a, P: Problem> {
     np: usize,
     ng: usize,
     nb: usize,
+    /// The boundary rows of the states' endpoint values (the last of `boundary`).
+    ends: Vec<(bool, usize)>,
     free: bool,
     /// Defect rows: each template applies to every state component.
     defects: Vec<Vec<Term>>,
@@ -204,7 +214,7 @@ impl<'a, P: Problem> Transcription<'a, P> {
     /// Transcribes `problem` with `intervals` uniform mesh intervals.
     ///
     /// Panics with the message of [`Transcription::try_new`]'s error on an ill-defined
-    /// problem; the command line and [`crate::run::solve`] use `try_new`.
+    /// problem; the command line and [`crate::solve()`] use `try_new`.
     pub fn new(problem: &'a P, method: Method, intervals: usize) -> Self {
         Self::try_new(problem, method, intervals).unwrap_or_else(|e| panic!("{e}"))
     }
@@ -256,7 +266,10 @@ impl<'a, P: Problem> Transcription<'a, P> {
     fn build(problem: &'a P, method: Method, mesh: Vec<f64>) -> Self {
         let (states, controls, parameters) =
             (problem.states(), problem.controls(), problem.parameters());
-        let (path, boundary) = (problem.path_constraints(), problem.boundary_constraints());
+        let (path, mut boundary) = (problem.path_constraints(), problem.boundary_constraints());
+        let ends = endpoint_constraints(&states);
+        boundary.extend(ends.iter().map(|(row, _, _)| row.clone()));
+        let ends = ends.iter().map(|&(_, end, i)| (end, i)).collect();
         let horizon = problem.horizon();
         let (nx, nu, np, ng, nb) = (
             states.len(),
@@ -374,6 +387,7 @@ impl<'a, P: Problem> Transcription<'a, P> {
             np,
             ng,
             nb,
+            ends,
             free,
             defects,
             point_defects,
@@ -467,6 +481,7 @@ impl<'a, P: Problem> Transcription<'a, P> {
             nx: self.nx,
             np: self.np,
             nb: self.nb,
+            ends: self.ends.clone(),
         }
     }
 

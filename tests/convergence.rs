@@ -46,7 +46,7 @@ mod common;
 use common::{Lq, quiet};
 use predyn::solution::Solution;
 use predyn::sqp::{self, Silent, SqpSettings};
-use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
+use predyn::{Endpoints, Guess, Horizon, Method, Point, Problem, Scalar, Transcription, Var};
 
 const T: f64 = Lq::T;
 const MESHES: [usize; 4] = [10, 20, 40, 80];
@@ -90,16 +90,16 @@ impl Problem for LogLq {
             u: vec![0.0],
         }
     }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = x[0] * u[0];
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.x[0] * at.u[0];
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
         b[0] = e.x0[0];
         b[1] = e.xf[0];
     }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
-        let y = x[0].ln();
-        (y * y + u[0] * u[0]) * 0.5
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        let y = at.x[0].ln();
+        (y * y + at.u[0] * at.u[0]) * 0.5
     }
 }
 

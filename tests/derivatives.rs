@@ -23,7 +23,7 @@ mod common;
 
 use common::Rng;
 use predyn::nlp::{Derivatives, EvalError, Nlp, Structure};
-use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
+use predyn::{Endpoints, Guess, Horizon, Method, Point, Problem, Scalar, Transcription, Var};
 
 /// One test module per problem (`<name>::trap`, `<name>::hs`, run in parallel).
 macro_rules! problem_tests {
@@ -101,22 +101,23 @@ impl Problem for Everything {
             )
         }))
     }
-    fn dynamics<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], dx: &mut [D]) {
-        dx[0] = x[1] * t.cos();
-        dx[1] = u[0] / x[2] - p[0] * x[1] * (x[1] * x[1] + 0.1).sqrt() + u[1].sin() * x[0];
-        dx[2] = -(u[0] * u[0] + 0.01).sqrt() * 0.1 * (x[0] * 0.2).exp();
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.x[1] * at.t.cos();
+        dx[1] = at.u[0] / at.x[2] - at.p[0] * at.x[1] * (at.x[1] * at.x[1] + 0.1).sqrt()
+            + at.u[1].sin() * at.x[0];
+        dx[2] = -(at.u[0] * at.u[0] + 0.01).sqrt() * 0.1 * (at.x[0] * 0.2).exp();
     }
-    fn path<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], g: &mut [D]) {
-        g[0] = x[2] * x[1] * x[1] * 0.5 + x[0] * x[0] * p[0];
-        g[1] = (u[1] * x[0] + t).tanh() * u[0] + x[2].ln();
+    fn path<D: Scalar>(&self, at: &Point<D>, g: &mut [D]) {
+        g[0] = at.x[2] * at.x[1] * at.x[1] * 0.5 + at.x[0] * at.x[0] * at.p[0];
+        g[1] = (at.u[1] * at.x[0] + at.t).tanh() * at.u[0] + at.x[2].ln();
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
         b[0] = e.x0[0];
         b[1] = e.xf[0] * e.xf[1] + e.x0[1] * e.p[0];
         b[2] = e.xf[2] * e.tf;
     }
-    fn running_cost<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D]) -> D {
-        u[0] * u[0] + (u[1] * t).cos() * x[1] * x[1] + p[0].powi(3) * x[0]
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        at.u[0] * at.u[0] + (at.u[1] * at.t).cos() * at.x[1] * at.x[1] + at.p[0].powi(3) * at.x[0]
     }
     fn terminal_cost<D: Scalar>(&self, e: &Endpoints<D>) -> D {
         e.tf * e.tf * 0.5 + e.xf[2].recip() + e.x0[1] * e.p[0] * e.tf

@@ -17,7 +17,7 @@ use predyn::nlp::Nlp;
 use predyn::run::{self, RunError, SolveOptions};
 use predyn::solution::{Solution, write_atomic};
 use predyn::sqp::{self, SqpSettings, SqpStatus};
-use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
+use predyn::{Endpoints, Guess, Horizon, Method, Point, Problem, Scalar, Transcription, Var};
 use std::path::Path;
 use std::process::Output;
 use std::sync::atomic::Ordering;
@@ -401,26 +401,26 @@ impl Problem for TestProblem {
             _ => Vec::new(),
         }
     }
-    fn dynamics<D: Scalar>(&self, t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = x[1];
-        dx[1] = u[0];
-        if self.0 == Fault::DynamicsNaN && t.re() > 1.2 {
-            dx[1] = (x[0] - 2.0).sqrt();
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.x[1];
+        dx[1] = at.u[0];
+        if self.0 == Fault::DynamicsNaN && at.t.re() > 1.2 {
+            dx[1] = (at.x[0] - 2.0).sqrt();
         }
         if self.0 == Fault::WritesTooManyOutputs {
             // A third state's derivative, for a problem that declares two.
             let k = dx.len();
-            dx[k] = u[0];
+            dx[k] = at.u[0];
         }
         if self.0 == Fault::DerivativeInfinite {
-            // Finite at x = 0, but its derivative is not.
-            dx[1] += x[0].abs().sqrt();
+            // Finite at at.x = 0, but its derivative is not.
+            dx[1] += at.x[0].abs().sqrt();
         }
     }
-    fn path<D: Scalar>(&self, _t: D, x: &[D], _u: &[D], _p: &[D], g: &mut [D]) {
-        g[0] = x[1];
+    fn path<D: Scalar>(&self, at: &Point<D>, g: &mut [D]) {
+        g[0] = at.x[1];
         if self.0 == Fault::PathInfinite {
-            g[0] = x[1].recip();
+            g[0] = at.x[1].recip();
         }
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
@@ -432,10 +432,10 @@ impl Problem for TestProblem {
             b[1] = (e.xf[0] - 2.0).ln();
         }
     }
-    fn running_cost<D: Scalar>(&self, t: D, x: &[D], u: &[D], _p: &[D]) -> D {
-        let l = u[0] * u[0];
-        if self.0 == Fault::RunningCostNaN && t.re() == 0.0 {
-            return l + (x[0] - 1.0).ln();
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        let l = at.u[0] * at.u[0];
+        if self.0 == Fault::RunningCostNaN && at.t.re() == 0.0 {
+            return l + (at.x[0] - 1.0).ln();
         }
         l
     }
@@ -537,10 +537,8 @@ fn bad_problem_definitions() {
         }
     }
     // N = 0 through the library (the command line refuses it before).
-    let opts = SolveOptions {
-        intervals: 0,
-        ..quiet_options()
-    };
+    let mut opts = quiet_options();
+    opts.solve.intervals = 0;
     match run::solve(&TestProblem(Fault::None), &opts) {
         Err(e) if e.to_string() == "problem 'test': the mesh needs at least 1 interval, got 0" => {}
         Err(e) => failures.push(format!("N = 0: {e}")),
@@ -650,8 +648,8 @@ impl Problem for Integrator {
             u: vec![self.u_guess],
         }
     }
-    fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = u[0];
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.u[0];
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
         b[0] = e.x0[0];
@@ -659,15 +657,15 @@ impl Problem for Integrator {
             b[1] = e.xf[0];
         }
     }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
         match self.cost {
-            Cost::LogBarrier => u[0] - u[0].ln() * 0.1,
-            Cost::Effort => u[0] * u[0],
-            // x − x.re() is 0 with x's derivative: √ of it has an infinite slope.
-            Cost::NanDerivativeAhead if x[0].re() > 0.7 => {
-                u[0] * u[0] + (x[0] - x[0].re()).sqrt() * 0.0
+            Cost::LogBarrier => at.u[0] - at.u[0].ln() * 0.1,
+            Cost::Effort => at.u[0] * at.u[0],
+            // at.x − at.x.re() is 0 with at.x's derivative: √ of it has an infinite slope.
+            Cost::NanDerivativeAhead if at.x[0].re() > 0.7 => {
+                at.u[0] * at.u[0] + (at.x[0] - at.x[0].re()).sqrt() * 0.0
             }
-            Cost::NanDerivativeAhead => u[0] * u[0],
+            Cost::NanDerivativeAhead => at.u[0] * at.u[0],
         }
     }
 }

@@ -6,7 +6,7 @@ mod common;
 
 use common::{degrees, mm};
 use predyn::problems::lifting::{Lifting, LiftingParams, WRIST, report};
-use predyn::run::{self, RunError, SolveOptions, read_params};
+use predyn::run::{self, RunError, read_params};
 use predyn::solution::Solution;
 use predyn::sqp::SqpStatus;
 use predyn::{Method, Problem};
@@ -149,10 +149,8 @@ fn solved_lift_meets_the_spec() {
 #[test]
 fn n_200_from_the_n_50_solution_meets_the_spec() {
     let (lift, coarse) = solved();
-    let opts = SolveOptions {
-        guess: Some(coarse.clone()),
-        ..common::quiet_options(Method::HermiteSimpson, 200)
-    };
+    let mut opts = common::quiet_options(Method::HermiteSimpson, 200);
+    opts.solve.start = Some(coarse.clone());
     let sol = run::solve(lift, &opts)
         .expect("the lifting problem runs")
         .solution;

@@ -16,24 +16,16 @@ use predyn::problems::lifting::paper::{self, LiftingPaper, PaperGuess};
 use predyn::problems::lifting::{GUESS_POSTURE_DEG, LiftingParams};
 use predyn::run::{self, SolveOptions};
 use predyn::solution::Solution;
-use predyn::sqp::SqpSettings;
 use predyn::transcription::spline::SplineTranscription;
-use predyn::{Method, Problem};
+use predyn::{Point, Problem};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 fn options() -> SolveOptions {
     SolveOptions {
-        method: Method::Trapezoidal,
-        intervals: 1,
-        settings: SqpSettings {
-            verbose: false,
-            ..Default::default()
-        },
-        params: None,
         variant: Some(paper::NAME.into()),
-        coarse: Vec::new(),
-        guess: None,
+        quiet: true,
+        ..Default::default()
     }
 }
 
@@ -459,6 +451,12 @@ fn the_paper_problem_is_the_default_model_without_rest_or_regulariser() {
             "the guess's torques are its static ones"
         );
     }
-    let cost = p.running_cost(0.0, &x, &u, &[]);
+    let at = Point {
+        t: 0.0,
+        x: &x,
+        u: &u,
+        p: &[],
+    };
+    let cost = p.running_cost(&at);
     assert_eq!(cost, u[5] * u[5], "τ1² alone");
 }

@@ -1,10 +1,10 @@
-//! Starting a solve from a solution (`SolveOptions::guess`, `predyn solve --guess`) and mesh
-//! sequencing (`SolveOptions::coarse`, `predyn solve -n 10,80`). The command line's side is
+//! Starting a solve from a solution (`Options::start`, `predyn solve --guess`) and mesh
+//! sequencing (`Options::coarse`, `predyn solve -n 10,80`). The command line's side is
 //! in `tests/cli.rs`.
 
 mod common;
 
-use common::quiet_options;
+use common::{quiet_options, sequenced, started};
 use predyn::Method;
 use predyn::problems::brachistochrone::Brachistochrone;
 use predyn::problems::glider::Glider;
@@ -39,10 +39,7 @@ fn state_difference(a: &Solution, b: &Solution) -> f64 {
 #[test]
 fn a_coarse_solution_starts_the_fine_mesh_near_its_optimum() {
     let cold = brachistochrone(quiet_options(Method::HermiteSimpson, 80));
-    let seq = brachistochrone(SolveOptions {
-        coarse: vec![10],
-        ..quiet_options(Method::HermiteSimpson, 80)
-    });
+    let seq = brachistochrone(sequenced(Method::HermiteSimpson, 80, vec![10]));
     assert_eq!(cold.status, SqpStatus::Converged);
     assert_eq!(seq.status, SqpStatus::Converged);
     assert_eq!((seq.intervals, seq.stages.len()), (80, 1));
@@ -80,10 +77,7 @@ fn a_coarse_solution_starts_the_fine_mesh_near_its_optimum() {
 fn lifting_from_its_n15_solution_converges_at_n50() {
     let lift = |coarse: Vec<usize>| {
         let problem = Lifting::new(LiftingParams::default());
-        let opts = SolveOptions {
-            coarse,
-            ..quiet_options(Method::HermiteSimpson, 50)
-        };
+        let opts = sequenced(Method::HermiteSimpson, 50, coarse);
         run::solve(&problem, &opts).expect("runs").solution
     };
     let cold = std::thread::spawn(move || lift(Vec::new()));
@@ -107,15 +101,10 @@ fn lifting_from_its_n15_solution_converges_at_n50() {
 #[test]
 fn a_failed_solve_from_a_coarse_solution_is_solved_again_from_the_guess() {
     let problem = Lifting::new(LiftingParams::default());
-    let mut opts = SolveOptions {
-        coarse: vec![15],
-        ..quiet_options(Method::HermiteSimpson, 50)
-    };
-    opts.settings.max_iter = 45;
-    let direct_opts = SolveOptions {
-        coarse: Vec::new(),
-        ..opts.clone()
-    };
+    let mut opts = sequenced(Method::HermiteSimpson, 50, vec![15]);
+    opts.solve.sqp.max_iter = 45;
+    let mut direct_opts = opts.clone();
+    direct_opts.solve.coarse.clear();
     let direct = std::thread::spawn(move || {
         let problem = Lifting::new(LiftingParams::default());
         run::solve(&problem, &direct_opts).expect("runs").solution
@@ -155,17 +144,11 @@ fn a_failed_solve_from_a_coarse_solution_is_solved_again_from_the_guess() {
 fn any_method_and_mesh_can_start_a_solve_and_an_optimum_restarts_at_once() {
     let trap = brachistochrone(quiet_options(Method::Trapezoidal, 20));
     let cold = brachistochrone(quiet_options(Method::HermiteSimpson, 40));
-    let from_trap = brachistochrone(SolveOptions {
-        guess: Some(trap.clone()),
-        ..quiet_options(Method::HermiteSimpson, 40)
-    });
+    let from_trap = brachistochrone(started(Method::HermiteSimpson, 40, trap.clone()));
     assert_eq!(from_trap.status, SqpStatus::Converged);
     assert!((from_trap.objective - cold.objective).abs() <= 1e-9);
     assert!(from_trap.stages.is_empty(), "a guess is not a stage");
-    let again = brachistochrone(SolveOptions {
-        guess: Some(cold.clone()),
-        ..quiet_options(Method::HermiteSimpson, 40)
-    });
+    let again = brachistochrone(started(Method::HermiteSimpson, 40, cold.clone()));
     assert_eq!(again.status, SqpStatus::Converged);
     assert!(
         (again.objective - cold.objective).abs() <= 1e-9,
@@ -180,10 +163,7 @@ fn any_method_and_mesh_can_start_a_solve_and_an_optimum_restarts_at_once() {
     // time) has no curvature, and from zero multipliers the first subproblems were linear
     // programs whose steps ran to the step box; the solve ended `Infeasible`. From the
     // least-squares multipliers it converges at once.
-    let to_trap = brachistochrone(SolveOptions {
-        guess: Some(cold),
-        ..quiet_options(Method::Trapezoidal, 40)
-    });
+    let to_trap = brachistochrone(started(Method::Trapezoidal, 40, cold));
     let trap_cold = brachistochrone(quiet_options(Method::Trapezoidal, 40));
     assert_eq!(to_trap.status, SqpStatus::Converged);
     assert!((to_trap.objective - trap_cold.objective).abs() <= 1e-9);
@@ -203,15 +183,9 @@ fn the_glider_from_its_n100_optimum_converges_at_n400() {
         .solution;
     assert_eq!(coarse.status, SqpStatus::Converged);
     let from = |n: usize| {
-        run::solve(
-            &Glider,
-            &SolveOptions {
-                guess: Some(coarse.clone()),
-                ..quiet_options(Method::Trapezoidal, n)
-            },
-        )
-        .expect("the glider runs")
-        .solution
+        run::solve(&Glider, &started(Method::Trapezoidal, n, coarse.clone()))
+            .expect("the glider runs")
+            .solution
     };
     let fine = from(400);
     assert_eq!(fine.status, SqpStatus::Converged, "{}", fine.message);
@@ -237,10 +211,7 @@ fn a_start_of_another_problem_or_other_variables_is_an_error() {
     let message = |guess: Solution| -> String {
         match run::solve(
             &Brachistochrone,
-            &SolveOptions {
-                guess: Some(guess),
-                ..quiet_options(Method::HermiteSimpson, 10)
-            },
+            &started(Method::HermiteSimpson, 10, guess),
         ) {
             Err(e @ RunError::Definition { .. }) => e.to_string(),
             Err(e) => panic!("another error: {e}"),
@@ -269,14 +240,8 @@ fn the_spline_transcription_refuses_a_start() {
     let lifting = predyn::problems::find("lifting").unwrap();
     let own = brachistochrone(quiet_options(Method::HermiteSimpson, 10));
     for opts in [
-        SolveOptions {
-            guess: Some(own),
-            ..quiet_options(Method::HermiteSimpson, 10)
-        },
-        SolveOptions {
-            coarse: vec![5],
-            ..quiet_options(Method::HermiteSimpson, 10)
-        },
+        started(Method::HermiteSimpson, 10, own),
+        sequenced(Method::HermiteSimpson, 10, vec![5]),
     ] {
         let opts = SolveOptions {
             variant: Some("paper".into()),

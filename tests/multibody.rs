@@ -1,5 +1,5 @@
 //! Checks of the planar multibody module against independent closed forms, built on the
-//! lifting model of the spec (/work/shared/specs/lifting.md §1–2): Table 3 segments, the
+//! lifting model of the spec (problems/lifting/SPEC.md §1–2): Table 3 segments, the
 //! head on the trunk, a 9 kg box at the wrist.
 
 use nalgebra::{Const, SVector, U1};

@@ -34,7 +34,7 @@ use predyn::nlp::{Derivatives, Nlp};
 use predyn::problems::{self, lifting::LiftingParams};
 use predyn::run::parse_params;
 use predyn::sqp::{self, Silent, SqpStatus};
-use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Transcription, Var};
+use predyn::{Endpoints, Guess, Horizon, Method, Point, Problem, Scalar, Transcription, Var};
 use proptest::prelude::*;
 use proptest::test_runner::{RngSeed, TestCaseError};
 
@@ -308,14 +308,14 @@ impl Problem for Lq {
             u: vec![0.0; self.nu],
         }
     }
-    fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
         for i in 0..self.nx {
             let mut acc = D::zero();
             for j in 0..self.nx {
-                acc += x[j] * self.a[i * self.nx + j];
+                acc += at.x[j] * self.a[i * self.nx + j];
             }
             for k in 0..self.nu {
-                acc += u[k] * self.b[i * self.nu + k];
+                acc += at.u[k] * self.b[i * self.nu + k];
             }
             dx[i] = acc;
         }
@@ -323,15 +323,15 @@ impl Problem for Lq {
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
         b.copy_from_slice(e.x0);
     }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
         let mut l = D::zero();
         for i in 0..self.nx {
             for j in 0..self.nx {
-                l += x[i] * x[j] * self.q[i * self.nx + j];
+                l += at.x[i] * at.x[j] * self.q[i * self.nx + j];
             }
         }
         for k in 0..self.nu {
-            l += u[k] * u[k] * self.r[k];
+            l += at.u[k] * at.u[k] * self.r[k];
         }
         l
     }

@@ -27,7 +27,7 @@ use crate::run::{self, RunError, SolveOptions};
 use crate::solution::Solution;
 use crate::sqp::SqpStatus;
 use crate::transcription::spline::{CostRule, Dof, SecondOrder, SplineMesh};
-use crate::{Endpoints, Guess, Horizon, Problem, Var};
+use crate::{Endpoints, Guess, Horizon, Point, Problem, Var};
 
 /// The variant's name on the command line.
 pub const NAME: &str = "paper";
@@ -98,8 +98,14 @@ impl Problem for LiftingPaper {
     fn name(&self) -> &str {
         "lifting"
     }
+    /// The collocation problem's states without its rest conditions (the paper has none).
     fn states(&self) -> Vec<Var> {
-        self.lift.states()
+        let free = |v: Var| Var {
+            initial: None,
+            terminal: None,
+            ..v
+        };
+        self.lift.states().into_iter().map(free).collect()
     }
     fn controls(&self) -> Vec<Var> {
         self.lift.controls()
@@ -128,12 +134,12 @@ impl Problem for LiftingPaper {
     fn horizon(&self) -> Horizon {
         self.lift.horizon()
     }
-    fn dynamics<D: Scalar>(&self, t: D, x: &[D], u: &[D], p: &[D], dx: &mut [D]) {
-        self.lift.dynamics(t, x, u, p, dx)
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        self.lift.dynamics(at, dx)
     }
-    fn path<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], g: &mut [D]) {
-        let (q, qd) = x.split_at(5);
-        let (qdd, tau) = u.split_at(5);
+    fn path<D: Scalar>(&self, at: &Point<D>, g: &mut [D]) {
+        let (q, qd) = at.x.split_at(5);
+        let (qdd, tau) = at.u.split_at(5);
         let id = self.lift.chain.inverse_dynamics(q, qd, qdd);
         for j in 0..5 {
             g[j] = tau[j] - id[j];
@@ -148,8 +154,8 @@ impl Problem for LiftingPaper {
         b[..2].copy_from_slice(&self.lift.chain.point(&e.x0[..5], WRIST, 0.0));
         b[2..].copy_from_slice(&self.lift.chain.point(&e.xf[..5], WRIST, 0.0));
     }
-    fn running_cost<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D]) -> D {
-        u[5] * u[5]
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        at.u[5] * at.u[5]
     }
     fn guess(&self) -> Guess {
         match self.guess {

@@ -1,4 +1,4 @@
-//! Observers of the SQP iterations; the IPOPT-like iteration log is one of them.
+//! Observers of the SQP iterations: the command line's iteration log is one of them.
 
 use super::SqpStatus;
 use serde::{Deserialize, Serialize};
@@ -30,76 +30,16 @@ pub struct IterationLog {
     pub seconds: f64,
 }
 
-/// Receives the progress of a solve.
+/// Receives the progress of a solve; every method does nothing by default.
 pub trait Observer {
+    /// After each iteration (and for the initial point, iteration 0).
     fn iteration(&mut self, _log: &IterationLog) {}
+    /// Something was wrong with the input but could be fixed (e.g. a guess clipped).
     fn warn(&mut self, _message: &str) {}
+    /// What the solve does next (e.g. the start of a mesh of a sequence).
+    fn note(&mut self, _message: &str) {}
+    /// The solve ended with `status`; `message` says why when it is not a success.
     fn finish(&mut self, _status: SqpStatus, _message: &str) {}
-}
-
-/// Prints the log to standard error (or nothing when `quiet`).
-pub struct PrintLog {
-    pub quiet: bool,
-}
-
-impl Observer for PrintLog {
-    fn iteration(&mut self, l: &IterationLog) {
-        if self.quiet {
-            return;
-        }
-        if l.iter.is_multiple_of(20) {
-            eprintln!(
-                "{:>4} {:>15} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>8}",
-                "iter",
-                "objective",
-                "inf_pr",
-                "inf_du",
-                "compl",
-                "||d||",
-                "alpha",
-                "box",
-                "rho",
-                "qp_it",
-                "time_s"
-            );
-        }
-        eprintln!(
-            "{:>4}{} {:>15.8e} {:>9.2e} {:>9.2e} {:>9.2e} {:>8.2e} {:>8.2e} {:>8.1e} {:>8.1e} {:>5} {:>8.3}",
-            l.iter,
-            if l.exact_hessian || l.iter == 0 {
-                ' '
-            } else {
-                'c'
-            },
-            l.objective,
-            l.primal,
-            l.dual,
-            l.complementarity,
-            l.step_norm,
-            l.step,
-            l.trust_box,
-            l.penalty,
-            l.qp_iterations,
-            l.seconds
-        );
-    }
-    fn warn(&mut self, message: &str) {
-        if !self.quiet {
-            eprintln!("warning: {message}");
-        }
-    }
-    fn finish(&mut self, status: SqpStatus, message: &str) {
-        if !self.quiet {
-            eprintln!(
-                "SQP finished: {status:?}{}",
-                if message.is_empty() {
-                    String::new()
-                } else {
-                    format!(" — {message}")
-                }
-            );
-        }
-    }
 }
 
 /// Discards everything.

@@ -17,7 +17,7 @@ mod log;
 mod settings;
 mod shortcut;
 
-pub use log::{IterationLog, Observer, PrintLog, Silent};
+pub use log::{IterationLog, Observer, Silent};
 pub use settings::SqpSettings;
 
 use crate::nlp::{Derivatives, EvalError, Nlp};

@@ -35,16 +35,11 @@ pub struct SqpSettings {
     /// Start the equality rows' multipliers at their least-squares values at the initial
     /// point (IPOPT's default) instead of zero, unless one, times its row's norm, exceeds
     /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled); the penalty then starts at twice the
-    /// largest of them if that exceeds `rho_init`. Starts from a solution
-    /// ([`crate::run::SolveOptions::guess`], and each mesh after the first of
-    /// [`crate::run::SolveOptions::coarse`]) turn it on. Off by default: on, every row of the
-    /// reference table but one kept its status, several took far fewer iterations (the hang
-    /// glider's trapezoidal N = 100 21 instead of 156, N = 400 18 instead of 44, the
-    /// brachistochrone 5 instead of 15; lifting the same 33), but Goddard's Hermite–Simpson
-    /// N = 400 went from `Acceptable` after 216 iterations to the iteration limit.
+    /// largest of them if that exceeds `rho_init`. A start from a solution
+    /// ([`crate::Options::start`], and each mesh after the first of
+    /// [`crate::Options::coarse`]) turns it on. Off by default from a guess: multipliers
+    /// fitted at a point far from the optimum can mislead the first steps.
     pub least_squares_multipliers: bool,
-    /// Print the iteration log.
-    pub verbose: bool,
 }
 
 impl Default for SqpSettings {
@@ -64,7 +59,6 @@ impl Default for SqpSettings {
             min_curvature: 0.0,
             faer_kkt: false,
             least_squares_multipliers: false,
-            verbose: true,
         }
     }
 }

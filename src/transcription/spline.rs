@@ -23,7 +23,9 @@ use super::{SplitMix, map_points};
 use crate::Scalar;
 use crate::derivatives::{self, LocalFunction, LocalPattern};
 use crate::nlp::{Derivatives, EvalError, Nlp, Structure};
-use crate::problem::{DefinitionError, Endpoints, Horizon, Problem, Var, check_declarations};
+use crate::problem::{
+    DefinitionError, Endpoints, Horizon, Point, Problem, Var, check_declarations,
+};
 use crate::solution::Solution;
 use crate::sqp::SqpResult;
 use serde::{Deserialize, Serialize};
@@ -282,14 +284,20 @@ impl<P: SecondOrder> LocalFunction for LocalFn<'_, '_, P> {
             Kind::Point(_) => {
                 let (x, u) = &xu[0];
                 let (path, vals) = g.split_at_mut(tr.path.len());
-                tr.problem.path(t[0], x, u, &p, path);
+                let at = Point {
+                    t: t[0],
+                    x,
+                    u,
+                    p: &p,
+                };
+                tr.problem.path(&at, path);
                 for (v, b) in vals.iter_mut().zip(&tr.bounded) {
                     *v = match *b {
                         Bounded::State(r) => x[r],
                         Bounded::Control(r) => u[r],
                     };
                 }
-                cost[0] = tr.problem.running_cost(t[0], x, u, &p);
+                cost[0] = tr.problem.running_cost(&at);
             }
             Kind::Step(_) => {
                 let (a, b) = (&xu[0], &xu[1]);
@@ -321,6 +329,17 @@ impl<'a, P: SecondOrder> SplineTranscription<'a, P> {
         let Horizon::Fixed { t0, tf } = problem.horizon() else {
             return err("the spline transcription needs a fixed final time".into());
         };
+        // Its states are not variables at the ends: a declared endpoint value would be lost.
+        if let Some(v) = problem
+            .states()
+            .iter()
+            .find(|v| v.initial.is_some() || v.terminal.is_some())
+        {
+            return err(format!(
+                "state '{}' declares an endpoint value, which the spline transcription does not impose: write it as a boundary constraint",
+                v.name
+            ));
+        }
         let increasing = |v: &[f64]| v.windows(2).all(|w| w[0] < w[1]);
         if mesh.degree < 2 {
             return err(format!(
@@ -449,7 +468,13 @@ impl<'a, P: SecondOrder> SplineTranscription<'a, P> {
                 )));
             }
             let mut dx = vec![0.0; nx];
-            self.problem.dynamics(t, &x, &u, &p, &mut dx);
+            let at = Point {
+                t,
+                x: &x,
+                u: &u,
+                p: &p,
+            };
+            self.problem.dynamics(&at, &mut dx);
             for d in &self.dofs {
                 for (r, want, what) in [
                     (d.position, x[d.velocity], &self.states[d.velocity]),
@@ -1138,18 +1163,21 @@ mod tests {
                 (vec![1.5 * t, 1.5], vec![0.0, (1.5 * t).sin()])
             }))
         }
-        fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
+        fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+            let (x, u) = (at.x, at.u);
             dx[0] = x[1];
             dx[1] = u[0];
         }
-        fn path<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], g: &mut [D]) {
+        fn path<D: Scalar>(&self, at: &Point<D>, g: &mut [D]) {
+            let (x, u) = (at.x, at.u);
             g[0] = u[0] - u[1] + x[0].sin() + x[1] * x[1] * 0.1;
         }
         fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
             b[0] = e.x0[0];
             b[1] = e.xf[0] * e.xf[0].cos();
         }
-        fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
+        fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+            let (x, u) = (at.x, at.u);
             u[1] * u[1] + x[0].sin() * x[1]
         }
     }
@@ -1297,7 +1325,8 @@ mod tests {
                     u: vec![0.0],
                 }
             }
-            fn dynamics<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
+            fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+                let (x, u) = (at.x, at.u);
                 dx[0] = x[1] * 2.0;
                 dx[1] = u[0];
             }

@@ -4,8 +4,9 @@
 #![allow(dead_code)]
 
 use predyn::run::SolveOptions;
+use predyn::solution::Solution;
 use predyn::sqp::{IterationLog, Observer, SqpSettings};
-use predyn::{Endpoints, Guess, Horizon, Method, Problem, Scalar, Var};
+use predyn::{Endpoints, Guess, Horizon, Method, Options, Point, Problem, Scalar, Var};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -47,38 +48,45 @@ impl Problem for Lq {
             u: vec![-0.5],
         }
     }
-    fn dynamics<D: Scalar>(&self, _t: D, _x: &[D], u: &[D], _p: &[D], dx: &mut [D]) {
-        dx[0] = u[0];
+    fn dynamics<D: Scalar>(&self, at: &Point<D>, dx: &mut [D]) {
+        dx[0] = at.u[0];
     }
     fn boundary<D: Scalar>(&self, e: &Endpoints<D>, b: &mut [D]) {
         b[0] = e.x0[0];
         b[1] = e.xf[0];
     }
-    fn running_cost<D: Scalar>(&self, _t: D, x: &[D], u: &[D], _p: &[D]) -> D {
-        (x[0] * x[0] + u[0] * u[0]) * 0.5
+    fn running_cost<D: Scalar>(&self, at: &Point<D>) -> D {
+        (at.x[0] * at.x[0] + at.u[0] * at.u[0]) * 0.5
     }
 }
 
 // Solving --------------------------------------------------------------------------------
 
-/// The default settings without the iteration log.
+/// The default settings.
 pub fn quiet() -> SqpSettings {
-    SqpSettings {
-        verbose: false,
-        ..Default::default()
-    }
+    SqpSettings::default()
+}
+
+/// [`quiet_options`] solving the `coarse` meshes first (mesh sequencing).
+pub fn sequenced(method: Method, intervals: usize, coarse: Vec<usize>) -> SolveOptions {
+    let mut o = quiet_options(method, intervals);
+    o.solve.coarse = coarse;
+    o
+}
+
+/// [`quiet_options`] starting from `start` instead of the problem's guess.
+pub fn started(method: Method, intervals: usize, start: Solution) -> SolveOptions {
+    let mut o = quiet_options(method, intervals);
+    o.solve.start = Some(start);
+    o
 }
 
 /// A quiet solve with `method` on `intervals` intervals, without parameter file or variant.
 pub fn quiet_options(method: Method, intervals: usize) -> SolveOptions {
     SolveOptions {
-        method,
-        intervals,
-        settings: quiet(),
-        params: None,
-        variant: None,
-        coarse: Vec::new(),
-        guess: None,
+        solve: Options::default().method(method).intervals(intervals),
+        quiet: true,
+        ..Default::default()
     }
 }
 
