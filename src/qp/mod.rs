@@ -278,6 +278,8 @@ pub struct ElasticQp {
     face_kkt: Option<polish::FaceKkt>,
     /// The same subproblem without slacks.
     consistent: consistent::ConsistentQp,
+    /// Clarabel solves so far, of either form.
+    solves: usize,
 }
 
 impl ElasticQp {
@@ -329,6 +331,7 @@ impl ElasticQp {
             avals: Vec::new(),
             face_kkt: None,
             consistent: consistent::ConsistentQp::new(n, hess, jac, cl, cu),
+            solves: 0,
         }
     }
 
@@ -358,6 +361,11 @@ impl ElasticQp {
         more
     }
 
+    /// How many subproblems Clarabel was given to solve, in either form.
+    pub fn solves(&self) -> usize {
+        self.solves
+    }
+
     /// Forgets the Clarabel solver so that the next solve sets it up afresh.
     pub fn reset(&mut self) {
         self.solver = None;
@@ -368,6 +376,7 @@ impl ElasticQp {
     /// status — `PrimalInfeasible` when the linearisation is inconsistent within the bounds.
     /// `None` if Clarabel refuses the data.
     pub fn solve_consistent(&mut self, q: &QpData) -> Option<QpSolution> {
+        self.solves += 1;
         let settings = self.settings(q.tol);
         self.consistent.solve(q, settings)
     }
@@ -391,6 +400,7 @@ impl ElasticQp {
     /// Solves one subproblem. Returns `None` only when Clarabel refuses the data (which the
     /// caller treats as a numerical failure).
     pub fn solve(&mut self, q: &QpData) -> Result<QpSolution, String> {
+        self.solves += 1;
         let (n, m) = (self.n, self.m);
         // P values: caller's entries, then the diagonal (δ on d, a tiny curvature on s so
         // that the slack block is not exactly singular).

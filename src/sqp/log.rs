@@ -28,6 +28,20 @@ pub struct IterationLog {
     pub qp_iterations: usize,
     /// Wall time since the start of the solve.
     pub seconds: f64,
+    /// The work of the iteration that led to this iterate (all zero for the first line:
+    /// the start's), which says why an iteration was expensive: the trial points the line
+    /// search evaluated, ...
+    #[serde(default)]
+    pub line_search_trials: usize,
+    /// ... the subproblems Clarabel solved (retries, steering, corrections included), ...
+    #[serde(default)]
+    pub qp_solves: usize,
+    /// ... their interior-point iterations, ...
+    #[serde(default)]
+    pub iteration_qp_iterations: usize,
+    /// ... and its wall time.
+    #[serde(default)]
+    pub iteration_seconds: f64,
 }
 
 /// Receives the progress of a solve.
