@@ -263,7 +263,7 @@ impl FirstQp {
                 .collect(),
         }
     }
-    fn solve(&mut self) -> (clarabel::solver::SolverStatus, u32) {
+    fn solve(&mut self) -> (predyn::qp::QpStatus, u32) {
         let data = QpData {
             h: &self.h,
             g: &self.g,

@@ -22,12 +22,30 @@
 //! removes its violation) and gives up when that fails, when a face is singular or when the
 //! steps run out. Its answer is kept only if it is a KKT point of the whole subproblem.
 
-use super::polish::{Active, Iterate, Side, feas_tol, oriented, sign_tol};
-use super::{ElasticQp, QpData, QpSolution};
-use clarabel::solver::SolverStatus;
+use super::face::{Active, Iterate, Side, feas_tol, oriented, sign_tol};
+use super::{ElasticQp, FaceError, QpData, QpSolution, QpStatus};
 
 /// Most face solves of one warm start (each one a bordered solve, mostly).
 const MAX_STEPS: usize = 60;
+
+/// The method's face: its active constraints (sorted by index), which indices are on it,
+/// and the face solves made.
+struct Face {
+    active: Vec<Active>,
+    on_face: Vec<bool>,
+    steps: usize,
+}
+
+impl Face {
+    /// Counts a face solve; an error once they run out.
+    fn step(&mut self) -> Result<(), FaceError> {
+        self.steps += 1;
+        if self.steps > MAX_STEPS {
+            return Err(FaceError::Steps);
+        }
+        Ok(())
+    }
+}
 
 /// From an interior-point answer, inequalities and bounds start on the face when their
 /// multipliers exceed this fraction of the largest. Such an answer leaves every multiplier
@@ -63,14 +81,14 @@ fn violated(v: f64, lo: f64, hi: f64) -> Option<(f64, Side, f64)> {
 impl ElasticQp {
     /// The solution of `q` (without slacks) by the dual active-set method, started on the
     /// face that `start`'s multipliers hold active (those above `START_FRACTION` of the
-    /// largest when they are an `interior`-point answer's); `None` if it gives up.
+    /// largest when they are an `interior`-point answer's); an error if it gives up.
     pub fn dual_active_set(
         &mut self,
         q: &QpData,
         start: &QpSolution,
         interior: bool,
-    ) -> Option<QpSolution> {
-        self.new_face_call();
+    ) -> Result<QpSolution, FaceError> {
+        self.new_face_generation();
         let (n, m) = (self.n, self.m);
         let floor = if interior {
             let largest = (0..m)
@@ -96,103 +114,130 @@ impl ElasticQp {
                 side,
             })
         });
-        let mut active: Vec<Active> = rows.chain(bounds).collect();
-        let mut steps = 1;
-        let mut x = self.face_solution(q, &active, false)?;
+        let mut face = Face {
+            active: rows.chain(bounds).collect(),
+            on_face: vec![false; m + n],
+            steps: 1,
+        };
+        let mut x = self.face_solution(q, &face.active, false)?;
         // Dual feasibility first: drop every inequality held with the wrong sign.
         loop {
-            let before = active.len();
+            let before = face.active.len();
             let tol = sign_tol(&x.1, &x.2);
-            active.retain(|a| oriented(a, m, &x.1, &x.2) >= -tol);
-            if active.len() == before {
+            face.active.retain(|a| oriented(a, m, &x.1, &x.2) >= -tol);
+            if face.active.len() == before {
                 break;
             }
-            steps += 1;
-            if steps > MAX_STEPS {
-                return None;
-            }
-            x = self.face_solution(q, &active, false)?;
+            face.step()?;
+            x = self.face_solution(q, &face.active, false)?;
         }
-        let mut on_face = vec![false; m + n];
-        active.iter().for_each(|a| on_face[a.index] = true);
+        face.active
+            .iter()
+            .for_each(|a| face.on_face[a.index] = true);
         loop {
-            let adding = self.violated_set(q, &x.0, &on_face);
+            let adding = self.violated_set(q, &x.0, &face.on_face);
             if adding.is_empty() {
-                // The same face with the proximal-point pass however large it is: along the
-                // flat directions of an optimum (lifting's), where δ holds the steps to a
-                // fraction of the Newton step, it lengthens them, and the KKT test below
-                // keeps them only where they stay within the subproblem's constraints
-                // (lifting HS N = 50: 33 iterations instead of 38; N = 100: 47 instead of 54).
-                let y = self.with_proximal_pass(q, &active, &x)?;
-                return [y, x].into_iter().find_map(|(d, lambda, z)| {
-                    self.is_kkt_point(q, &active, &d, &lambda, &z)
-                        .then(|| QpSolution {
-                            d: (0..n).map(|j| d[j].clamp(q.lb[j], q.ub[j])).collect(),
-                            s: vec![0.0; m],
-                            lambda,
-                            z,
-                            iterations: 0,
-                            status: SolverStatus::Solved,
-                        })
-                });
+                return self.settled(q, &face.active, x);
             }
-            let mut adding_on = vec![false; m + n];
-            for &p in &adding {
-                let at = active.partition_point(|a| a.index < p.index);
-                active.insert(at, p);
-                on_face[p.index] = true;
-                adding_on[p.index] = true;
+            x = self.add(q, &mut face, adding, x)?;
+        }
+    }
+
+    /// The answer on the face the method settled on, with `x` its solution: the same face
+    /// with the proximal-point pass however large it is, where that is still a KKT point,
+    /// else `x`. Along the flat directions of an optimum, where δ holds the steps to a
+    /// fraction of the Newton step, the pass lengthens them, and the KKT test keeps them only
+    /// where they stay within the subproblem's constraints.
+    fn settled(
+        &mut self,
+        q: &QpData,
+        active: &[Active],
+        x: Iterate,
+    ) -> Result<QpSolution, FaceError> {
+        let (n, m) = (self.n, self.m);
+        let y = self.with_proximal_pass(q, active, &x)?;
+        [y, x]
+            .into_iter()
+            .find_map(|(d, lambda, z)| {
+                self.is_kkt_point(q, active, &d, &lambda, &z)
+                    .then(|| QpSolution {
+                        d: (0..n).map(|j| d[j].clamp(q.lb[j], q.ub[j])).collect(),
+                        s: vec![0.0; m],
+                        lambda,
+                        z,
+                        iterations: 0,
+                        status: QpStatus::Solved,
+                    })
+            })
+            .ok_or(FaceError::NotKkt)
+    }
+
+    /// Adds `adding` to the face and moves from `x` towards the face's minimiser, dropping
+    /// the inequalities whose multipliers reach zero on the way, until it is reached; returns
+    /// the point reached.
+    fn add(
+        &mut self,
+        q: &QpData,
+        face: &mut Face,
+        adding: Vec<Active>,
+        mut x: Iterate,
+    ) -> Result<Iterate, FaceError> {
+        let (n, m) = (self.n, self.m);
+        let active = &mut face.active;
+        let mut adding_on = vec![false; m + n];
+        for &p in &adding {
+            let at = active.partition_point(|a| a.index < p.index);
+            active.insert(at, p);
+            face.on_face[p.index] = true;
+            adding_on[p.index] = true;
+        }
+        let mut left = adding.len();
+        loop {
+            face.steps += 1;
+            if face.steps > MAX_STEPS {
+                return Err(FaceError::Steps);
             }
-            // Towards the face's minimiser, dropping the inequalities whose multipliers
-            // reach zero on the way, until it is reached.
-            let mut left = adding.len();
-            loop {
-                steps += 1;
-                if steps > MAX_STEPS {
-                    return None;
+            let x1 = self.face_solution(q, &face.active, false)?;
+            let tol = sign_tol(&x1.1, &x1.2);
+            // An added constraint whose multiplier takes the wrong sign does not remove its
+            // violation on this face: it leaves again at once.
+            let before = face.active.len();
+            let on_face = &mut face.on_face;
+            face.active.retain(|a| {
+                let keep = !adding_on[a.index] || oriented(a, m, &x1.1, &x1.2) > tol;
+                if !keep {
+                    on_face[a.index] = false;
+                    adding_on[a.index] = false;
                 }
-                let x1 = self.face_solution(q, &active, false)?;
-                let tol = sign_tol(&x1.1, &x1.2);
-                // An added constraint whose multiplier takes the wrong sign does not remove
-                // its violation on this face: it leaves again at once.
-                let before = active.len();
-                active.retain(|a| {
-                    let keep = !adding_on[a.index] || oriented(a, m, &x1.1, &x1.2) > tol;
-                    if !keep {
-                        on_face[a.index] = false;
-                        adding_on[a.index] = false;
-                    }
-                    keep
-                });
-                if active.len() < before {
-                    left -= before - active.len();
-                    if left == 0 {
-                        return None;
-                    }
-                    continue;
+                keep
+            });
+            if face.active.len() < before {
+                left -= before - face.active.len();
+                if left == 0 {
+                    return Err(FaceError::WrongSign);
                 }
-                let mut block: Option<(f64, usize)> = None;
-                for (k, a) in active.iter().enumerate() {
-                    let (u0, u1) = (oriented(a, m, &x.1, &x.2), oriented(a, m, &x1.1, &x1.2));
-                    if !adding_on[a.index] && u1 < -tol {
-                        let t = (u0 / (u0 - u1)).max(0.0);
-                        if block.is_none_or(|(t0, _)| t < t0) {
-                            block = Some((t, k));
-                        }
+                continue;
+            }
+            let mut block: Option<(f64, usize)> = None;
+            for (k, a) in face.active.iter().enumerate() {
+                let (u0, u1) = (oriented(a, m, &x.1, &x.2), oriented(a, m, &x1.1, &x1.2));
+                if !adding_on[a.index] && u1 < -tol {
+                    let t = (u0 / (u0 - u1)).max(0.0);
+                    if block.is_none_or(|(t0, _)| t < t0) {
+                        block = Some((t, k));
                     }
                 }
-                let Some((t, k)) = block else {
-                    x = x1;
-                    break;
-                };
-                lerp(&mut x, &x1, t);
-                let a = active.remove(k);
-                on_face[a.index] = false;
-                if a.index < m {
-                    x.1[a.index] = 0.0;
-                } else {
-                    x.2[a.index - m] = 0.0;
-                }
+            }
+            let Some((t, k)) = block else {
+                return Ok(x1);
+            };
+            lerp(&mut x, &x1, t);
+            let a = face.active.remove(k);
+            face.on_face[a.index] = false;
+            if a.index < m {
+                x.1[a.index] = 0.0;
+            } else {
+                x.2[a.index - m] = 0.0;
             }
         }
     }
@@ -363,7 +408,7 @@ mod tests {
                 };
                 let s = qp
                     .dual_active_set(&q, start, std::ptr::eq(start, &ipm))
-                    .unwrap_or_else(|| panic!("seed {seed} from {which}: gave up"));
+                    .unwrap_or_else(|e| panic!("seed {seed} from {which}: gave up: {e}"));
                 let err = |a: &[f64], b: &[f64]| {
                     a.iter()
                         .zip(b)
@@ -405,7 +450,7 @@ mod tests {
             lambda: vec![0.0],
             z: vec![0.0],
             iterations: 0,
-            status: SolverStatus::Solved,
+            status: QpStatus::Solved,
         };
         qp.dual_active_set(&q, &start, false).expect("solved").d[0]
     }
@@ -441,8 +486,8 @@ mod tests {
             lambda: vec![0.0],
             z: vec![0.0; 2],
             iterations: 0,
-            status: SolverStatus::Solved,
+            status: QpStatus::Solved,
         };
-        assert!(qp.dual_active_set(&q, &start, false).is_none());
+        assert!(qp.dual_active_set(&q, &start, false).is_err());
     }
 }

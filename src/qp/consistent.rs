@@ -17,7 +17,8 @@
 //! elastic form.
 
 use super::{
-    Pattern, QpData, QpSolution, Rows, push_bound_entries, push_bound_values, set_bound_rhs,
+    Pattern, QpData, QpError, QpSolution, Rows, push_bound_entries, push_bound_values, rejected,
+    set_bound_rhs,
 };
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 
@@ -70,12 +71,12 @@ impl ConsistentQp {
     }
 
     /// Clarabel's answer, whatever its status (an infeasible subproblem is the caller's
-    /// signal to use the elastic form); `None` if Clarabel refuses the data.
+    /// signal to use the elastic form); an error if Clarabel refuses the data.
     pub(super) fn solve(
         &mut self,
         q: &QpData,
         settings: DefaultSettings<f64>,
-    ) -> Option<QpSolution> {
+    ) -> Result<QpSolution, QpError> {
         let n = self.n;
         let mut pv: Vec<f64> = q.h.to_vec();
         pv.extend(std::iter::repeat_n(q.delta, n));
@@ -91,14 +92,11 @@ impl ConsistentQp {
         let bound0 = self.m_a - 2 * n;
         set_bound_rhs(q, &mut b[bound0..]);
         if let Some(s) = self.solver.as_mut() {
-            let updated = s.update_settings(settings).is_ok()
-                && s.update_P(&pvals).is_ok()
-                && s.update_A(&avals).is_ok()
-                && s.update_q(&q.g.to_vec()).is_ok()
-                && s.update_b(&b).is_ok();
-            if !updated {
-                return None;
-            }
+            s.update_settings(settings).map_err(rejected)?;
+            s.update_P(&pvals).map_err(rejected)?;
+            s.update_A(&avals).map_err(rejected)?;
+            s.update_q(&q.g.to_vec()).map_err(rejected)?;
+            s.update_b(&b).map_err(rejected)?;
         } else {
             let p = self.p_pat.matrix(pvals.clone());
             let a = self.a_pat.matrix(avals.clone());
@@ -106,7 +104,8 @@ impl ConsistentQp {
             if self.m_eq > 0 {
                 cones.insert(0, SupportedConeT::ZeroConeT(self.m_eq));
             }
-            self.solver = Some(DefaultSolver::new(&p, q.g, &a, &b, &cones, settings).ok()?);
+            self.solver =
+                Some(DefaultSolver::new(&p, q.g, &a, &b, &cones, settings).map_err(rejected)?);
         }
         self.pvals = pvals;
         self.avals = avals;
@@ -118,13 +117,13 @@ impl ConsistentQp {
         let zb = (0..n)
             .map(|j| z[bound0 + 2 * j] - z[bound0 + 2 * j + 1])
             .collect();
-        Some(QpSolution {
+        Ok(QpSolution {
             d: sol.x.clone(),
             s: vec![0.0; lambda.len()],
             lambda,
             z: zb,
             iterations: sol.iterations,
-            status: sol.status,
+            status: sol.status.into(),
         })
     }
 }

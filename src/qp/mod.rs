@@ -18,12 +18,19 @@
 //! solver is kept alive across iterations (data updates keep its symbolic factorisation).
 
 mod active_set;
+mod blocked;
 mod consistent;
+mod face;
+mod face_kkt;
+mod multipliers;
 mod polish;
+mod status;
+
+pub use status::{FaceError, QpError, QpStatus};
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT,
 };
 
 /// Clarabel's default static regularisation, and the most [`ElasticQp::regularise_more`]
@@ -217,6 +224,11 @@ fn set_bound_rhs(q: &QpData, b: &mut [f64]) {
     }
 }
 
+/// Clarabel's refusal of a subproblem's data, as an error.
+fn rejected(e: impl std::fmt::Display) -> QpError {
+    QpError(e.to_string())
+}
+
 /// What one QP solve returned.
 #[derive(Clone, Debug)]
 pub struct QpSolution {
@@ -228,7 +240,7 @@ pub struct QpSolution {
     /// Bound multipliers, positive when the upper bound is active.
     pub z: Vec<f64>,
     pub iterations: u32,
-    pub status: SolverStatus,
+    pub status: QpStatus,
 }
 
 /// The data of one subproblem, in the SQP's scaled variables.
@@ -275,11 +287,13 @@ pub struct ElasticQp {
     pvals: Vec<f64>,
     avals: Vec<f64>,
     /// Polishing's KKT assembly and factorisation (built by the first polish).
-    face_kkt: Option<polish::FaceKkt>,
+    face_kkt: Option<face_kkt::FaceKkt>,
     /// The same subproblem without slacks.
     consistent: consistent::ConsistentQp,
     /// Clarabel solves so far, of either form.
     solves: usize,
+    /// The generation of the face systems' subproblem (see `face.rs`).
+    generation: u64,
 }
 
 impl ElasticQp {
@@ -332,6 +346,7 @@ impl ElasticQp {
             face_kkt: None,
             consistent: consistent::ConsistentQp::new(n, hess, jac, cl, cu),
             solves: 0,
+            generation: 0,
         }
     }
 
@@ -373,9 +388,9 @@ impl ElasticQp {
     }
 
     /// Solves the subproblem without slacks (ρ is not used): Clarabel's answer, whatever its
-    /// status — `PrimalInfeasible` when the linearisation is inconsistent within the bounds.
-    /// `None` if Clarabel refuses the data.
-    pub fn solve_consistent(&mut self, q: &QpData) -> Option<QpSolution> {
+    /// status — `PrimalInfeasible` when the linearisation is inconsistent within the bounds;
+    /// an error if Clarabel refuses the data.
+    pub fn solve_consistent(&mut self, q: &QpData) -> Result<QpSolution, QpError> {
         self.solves += 1;
         let settings = self.settings(q.tol);
         self.consistent.solve(q, settings)
@@ -397,9 +412,9 @@ impl ElasticQp {
             .expect("valid Clarabel settings")
     }
 
-    /// Solves one subproblem. Returns `None` only when Clarabel refuses the data (which the
-    /// caller treats as a numerical failure).
-    pub fn solve(&mut self, q: &QpData) -> Result<QpSolution, String> {
+    /// Solves one subproblem: Clarabel's answer, whatever its status; an error only when
+    /// Clarabel refuses the data (which the caller treats as a numerical failure).
+    pub fn solve(&mut self, q: &QpData) -> Result<QpSolution, QpError> {
         self.solves += 1;
         let (n, m) = (self.n, self.m);
         // P values: caller's entries, then the diagonal (δ on d, a tiny curvature on s so
@@ -429,18 +444,17 @@ impl ElasticQp {
         let reuse = self.solver.is_some();
         if reuse {
             let s = self.solver.as_mut().expect("checked");
-            s.update_settings(settings).map_err(|e| e.to_string())?;
-            s.update_P(&pvals).map_err(|e| e.to_string())?;
-            s.update_A(&avals).map_err(|e| e.to_string())?;
-            s.update_q(&qv).map_err(|e| e.to_string())?;
-            s.update_b(&b).map_err(|e| e.to_string())?;
+            s.update_settings(settings).map_err(rejected)?;
+            s.update_P(&pvals).map_err(rejected)?;
+            s.update_A(&avals).map_err(rejected)?;
+            s.update_q(&qv).map_err(rejected)?;
+            s.update_b(&b).map_err(rejected)?;
         } else {
             let p = self.p_pat.matrix(pvals.clone());
             let a = self.a_pat.matrix(avals.clone());
             let cones = [SupportedConeT::NonnegativeConeT(self.m_a)];
-            self.solver = Some(
-                DefaultSolver::new(&p, &qv, &a, &b, &cones, settings).map_err(|e| e.to_string())?,
-            );
+            self.solver =
+                Some(DefaultSolver::new(&p, &qv, &a, &b, &cones, settings).map_err(rejected)?);
         }
         self.pvals = pvals;
         self.avals = avals;
@@ -458,7 +472,7 @@ impl ElasticQp {
             lambda,
             z: zb,
             iterations: sol.iterations,
-            status: sol.status,
+            status: sol.status.into(),
         })
     }
 }
@@ -495,7 +509,7 @@ mod tests {
             tol: 1e-10,
         };
         let s = qp.solve(&data).unwrap();
-        assert_eq!(s.status, SolverStatus::Solved);
+        assert_eq!(s.status, QpStatus::Solved);
         assert!((s.d[0] - 0.5).abs() < 1e-8 && (s.d[1] - 0.5).abs() < 1e-8);
         assert!((s.lambda[0] + 0.5).abs() < 1e-7, "{:?}", s.lambda);
         assert!(s.s[0] < 1e-8);
@@ -533,7 +547,7 @@ mod tests {
         };
         let e = qp.solve(&data).unwrap();
         let c = qp.solve_consistent(&data).unwrap();
-        assert_eq!(c.status, SolverStatus::Solved);
+        assert_eq!(c.status, QpStatus::Solved);
         for (x, y) in [(&c.d, &e.d), (&c.lambda, &e.lambda)] {
             assert!(
                 x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-7),
@@ -552,7 +566,7 @@ mod tests {
         assert!(
             matches!(
                 c.status,
-                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+                QpStatus::PrimalInfeasible | QpStatus::AlmostPrimalInfeasible
             ),
             "{:?}",
             c.status

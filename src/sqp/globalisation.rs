@@ -176,6 +176,7 @@ impl Sqp<'_> {
         let warm = self
             .qp
             .polish(&data, &step.s)
+            .ok()
             .or_else(|| shortcut::warm_start(&mut self.qp, &data, &step.s, interior, rho_max));
         let correction = QpArgs { c: &c_soc, ..a };
         let s = match warm.or_else(|| {

@@ -30,8 +30,7 @@
 //! path, so the solve gives its turn to the elastic form for good.
 
 use super::backoff::Backoff;
-use crate::qp::{ElasticQp, QpData, QpSolution};
-use clarabel::solver::SolverStatus;
+use crate::qp::{ElasticQp, QpData, QpSolution, QpStatus};
 
 /// Largest slack of an elastic subproblem that still counts as consistent.
 const CONSISTENT_SLACK: f64 = 1e-9;
@@ -67,6 +66,7 @@ pub(super) fn warm_start(
     rho_max: f64,
 ) -> Option<QpSolution> {
     qp.dual_active_set(q, start, interior)
+        .ok()
         .filter(|w| within(w, q.rho, rho_max))
 }
 
@@ -146,9 +146,9 @@ impl Shortcuts {
         if !self.plain_due(q.rho, rho_max) {
             return None;
         }
-        qp.solve_consistent(q).and_then(|c| {
+        qp.solve_consistent(q).ok().and_then(|c| {
             *qp_total += c.iterations as usize;
-            if !matches!(c.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+            if !c.status.is_solved() {
                 None
             } else if within(&c, q.rho, rho_max) {
                 Some(c)
@@ -193,7 +193,7 @@ impl Shortcuts {
             lambda: lambda.to_vec(),
             z: self.z.clone(),
             iterations: 0,
-            status: SolverStatus::Solved,
+            status: QpStatus::Solved,
         }
     }
 

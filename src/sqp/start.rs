@@ -123,7 +123,10 @@ impl Sqp<'_> {
             tol: self.set.tol,
         };
         let q = args.data(self.set.rho_init, 0.0);
-        let lam = self.qp.least_squares_multipliers(&q, TUNING.near_bound)?;
+        let lam = self
+            .qp
+            .least_squares_multipliers(&q, TUNING.near_bound)
+            .ok()?;
         let largest = lam
             .iter()
             .zip(self.convex.row_sizes(&jv))

@@ -14,7 +14,6 @@ use super::shortcut;
 use super::state::{Iterate, State, Tally};
 use super::{Kkt, Observer, Sqp, TUNING};
 use crate::qp::{QpData, QpSolution};
-use clarabel::solver::SolverStatus;
 
 /// The parts of a subproblem that do not change with the penalty.
 #[derive(Clone, Copy)]
@@ -133,7 +132,7 @@ pub(super) struct Step {
 }
 
 fn is_solved(s: &QpSolution) -> bool {
-    matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+    s.status.is_solved()
 }
 
 impl Sqp<'_> {
@@ -313,6 +312,7 @@ impl Sqp<'_> {
         };
         self.qp
             .polish(&shifted.data(rho, prox), &w)
+            .ok()
             .filter(|w| shortcut::within(w, rho, self.set.rho_max))
     }
 
@@ -366,7 +366,7 @@ impl Sqp<'_> {
         if !warm_used
             && !step.feasibility
             && !matches!(m.convexity, Convexity::Unverified(_))
-            && let Some(ps) = self.qp.polish(&face.data(rho, m.prox), &step.s)
+            && let Ok(ps) = self.qp.polish(&face.data(rho, m.prox), &step.s)
         {
             step.s = ps;
             step.polished = true;
@@ -393,8 +393,8 @@ impl Sqp<'_> {
         let face_step = self
             .qp
             .polish(&data, &step.s)
-            .or_else(|| self.qp.blocked_face_step(&data, &step.s));
-        if let Some(fs) = face_step {
+            .or_else(|_| self.qp.blocked_face_step(&data, &step.s));
+        if let Ok(fs) = face_step {
             step.s = fs;
             step.polished = true;
             st.last.convexity = Convexity::Face(shift);

@@ -161,7 +161,10 @@ impl Sqp<'_> {
             ub: &b.xu,
             tol: self.set.tol,
         };
-        let d = self.qp.projection(&args.data(self.set.rho_init, 0.0))?;
+        let d = self
+            .qp
+            .projection(&args.data(self.set.rho_init, 0.0))
+            .ok()?;
         let xs = (0..self.n)
             .map(|j| (p.xs[j] + d[j]).clamp(b.xl[j], b.xu[j]))
             .collect();
