@@ -1,8 +1,9 @@
 //! A warm-started dual active-set method (Goldfarb and Idnani 1983) on the polishing passes'
 //! face systems.
 //!
-//! Neighbouring SQP iterates mostly share their active set: lifting's subproblems hold a few
-//! inequalities and a few dozen bounds active beside the equalities, and successive ones
+//! Neighbouring SQP iterates mostly share their active set: a collocation problem's
+//! subproblems hold a few inequalities and a few dozen bounds active beside the equalities
+//! (the collocation defects), and successive ones
 //! differ by a handful. From the last subproblem's face, the method drops the constraints
 //! whose multipliers have the wrong sign, then adds the most violated constraint, and with
 //! it every violated bound (the step box's bounds are reached or left by the dozen). Each
@@ -17,7 +18,7 @@
 //!
 //! The subproblem is strictly convex on the faces the method visits when its Hessian is
 //! positive definite on the equalities' null space; then the answer is the one Clarabel
-//! and polishing would have found (lifting HS N = 50 takes the same path either way). The
+//! and polishing would have found, so the SQP takes the same path either way. The
 //! method checks what it can (an added constraint's multiplier must take the sign that
 //! removes its violation) and gives up when that fails, when a face is singular or when the
 //! steps run out. Its answer is kept only if it is a KKT point of the whole subproblem.
@@ -49,8 +50,8 @@ impl Face {
 
 /// From an interior-point answer, inequalities and bounds start on the face when their
 /// multipliers exceed this fraction of the largest. Such an answer leaves every multiplier
-/// nonzero (lifting HS N = 200: all 29 275 inequalities and bounds, most of them below 1e-7
-/// beside 1e-2 on the active ones), and a start face holding them all is singular.
+/// nonzero (tens of thousands of inequalities and bounds, most of them five orders below
+/// the active ones), and a start face holding them all is singular.
 const START_FRACTION: f64 = 1e-6;
 
 /// The side of `lo ≤ v ≤ hi` that holds with multiplier `y` (positive on the upper side) above

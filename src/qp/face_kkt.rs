@@ -42,10 +42,9 @@ fn dense_len(dim: usize) -> usize {
 /// The base's matrix holds the rows of a superset of its face, those off the face reduced to
 /// `y = 0`, so that one pattern and symbolic factorisation serve every face that fits in it:
 /// neighbouring iterates' faces mostly differ by a few constraints near their bounds, which
-/// the superset includes (lifting HS N = 50: 47 symbolic factorisations for 149 bases,
-/// against 94 when each face had its own pattern and the last eight were kept).
+/// the superset includes (about half the symbolic factorisations of one pattern per face).
 ///
-/// Why an LU, although the matrix is symmetric: on lifting HS N = 50's faces faer's LDLᵀ
+/// Why an LU, although the matrix is symmetric: on collocation problems' faces faer's LDLᵀ
 /// (AMD, no pivoting) factorises in 1 ms and solves in 0.1 ms, against 6 ms and 0.35 ms, but
 /// no symmetric factorisation faer offers solves these faces. Their active rows range from 1
 /// to 440 in norm, with σ_min/σ_max of J_A near 5e-6 (4e-4 equilibrated), and two of five
@@ -55,8 +54,8 @@ fn dense_len(dim: usize) -> usize {
 /// after Ruiz equilibration, with that term or without it, on about half; faer's intranode
 /// Bunch–Kaufman, even with each constraint ordered next to a variable of its row, left
 /// residuals of 1e2 and more. With faer's dynamic regularisation (pivots of the wrong sign or
-/// below 1e-6 set to ±1e-5) the LDLᵀ of N = 200's faces factorises in 4 ms against the LU's
-/// 24 to 30 ms and solves in 0.45 ms against 1.1 ms, but refinement then needs five passes
+/// below 1e-6 set to ±1e-5) the LDLᵀ factorises five times faster than the LU and solves
+/// twice as fast, but refinement then needs five passes
 /// or more, and GMRES preconditioned by it 5 to 88 iterations per solve: it loses at the
 /// solves what it gains at the factorisation. The LU's partial pivoting copes; a symmetric
 /// factorisation with pivots delayed across supernodes (MA57's kind) would be the next thing
@@ -118,8 +117,7 @@ struct System {
 
 /// Bitwise equality, a `memcmp`, which `prepare` makes over the whole H and J once per call
 /// of a face method: memory-bound either way, but a third cheaper than comparing the values
-/// one by one (lifting HS N = 200, when it was made for each face: 1.0 s of the solve instead
-/// of 1.5 s). It errs only towards a new factorisation: −0 and +0 differ.
+/// one by one. It errs only towards a new factorisation: −0 and +0 differ.
 fn same_bits(a: &[f64], b: &[f64]) -> bool {
     bytemuck::cast_slice::<f64, u8>(a) == bytemuck::cast_slice::<f64, u8>(b)
 }
@@ -490,9 +488,9 @@ impl FaceKkt {
         self.key.clear();
         self.factored = None;
         self.verified = None;
-        // The simplicial LU's fill grows fast with the superset's zero rows (Goddard
-        // trap N = 400: a superset 15 % larger than the face doubled the factorisation
-        // time), the supernodal one's slowly.
+        // The simplicial LU's fill grows fast with the superset's zero rows (a superset
+        // 15 % larger than the face can double the factorisation time), the supernodal
+        // one's slowly.
         let simplicial = self.system.as_ref().is_some_and(|sys| sys.simplicial);
         let (factor, slack) = if simplicial {
             SUPERSET_SIMPLICIAL
@@ -544,8 +542,7 @@ impl FaceKkt {
             .for_each(|&(at, i)| v[at] += if on[i] { -REG } else { 1.0 });
         // In the same system the numeric part of the last base is reused: its storage has the
         // sizes this factorisation needs, which faer grows supernode by supernode otherwise,
-        // copying as it goes (lifting HS N = 200: 173 of 227 factorisations, and the same
-        // factors).
+        // copying as it goes (most factorisations reuse it, with the same factors).
         let a = SparseColMatRef::new(sys.pattern.as_ref(), &sys.values);
         let mut mem = MemBuffer::new(
             sys.symbolic
@@ -614,9 +611,8 @@ impl FaceKkt {
             SymbolicSparseColMat::new_checked(dim, dim, layout.colptr, None, layout.rowval);
         // The supernodal LU bounds its fill by the pattern of AᵀA, which one dense row (a free
         // final time touches every defect) makes dense: there the simplicial LU, which finds
-        // the fill as it goes, is 10× faster (Goddard HS N = 400). Without one, faer's
-        // heuristic still picks the simplicial LU, but the supernodal one is faster (it made
-        // the whole lifting solve 20 % faster).
+        // the fill as it goes, is 10× faster. Without one, faer's heuristic still picks the
+        // simplicial LU, but the supernodal one is faster (by a fifth of a whole solve).
         let dense = (0..dim).any(|j| pattern.row_idx_of_col_raw(j).len() > dense_len(dim));
         let params = LuSymbolicParams {
             supernodal_flop_ratio_threshold: if dense {

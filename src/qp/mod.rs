@@ -52,8 +52,8 @@ pub struct Pattern {
 impl Pattern {
     pub fn new(nrows: usize, ncols: usize, entries: &[(usize, usize)]) -> Self {
         // A counting sort by column, then each (short) column by row: the face systems'
-        // patterns hold ~10⁵ entries, and one comparison sort of them all cost a tenth of
-        // the lifting solve.
+        // patterns hold ~10⁵ entries, and one comparison sort of them all can cost a tenth
+        // of a solve.
         let mut start = vec![0; ncols + 1];
         entries.iter().for_each(|&(_, c)| start[c + 1] += 1);
         for c in 0..ncols {
@@ -354,8 +354,8 @@ impl ElasticQp {
     /// polishing passes and the active-set method), whose subproblems must then hold zeros
     /// there; a face subproblem that does not is given up. The SQP's Hessian pattern holds the
     /// augmented term `J_Eᵀ J_E` beside the Lagrangian's blocks, and on a face that term is
-    /// zero: without its entries the face systems of lifting HS N = 50 have a seventh of the
-    /// Hessian entries (23 285 of the 168 645 listed), and their factors much less fill.
+    /// zero: without its entries the face systems can have a seventh of the Hessian entries
+    /// listed, and their factors much less fill.
     pub fn with_face_hessian(mut self, keep: Vec<bool>) -> Self {
         assert_eq!(keep.len(), self.hess.len(), "one mark per Hessian entry");
         self.face_hess = keep;

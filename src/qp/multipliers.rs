@@ -15,8 +15,8 @@ impl ElasticQp {
     /// rows within `tol` of a bound and of the bounds within `tol` of zero, the ones that
     /// minimise `‖g + Jᵀλ + z‖` (from the KKT system of that face with H = I). The
     /// inequalities' are returned as zero (and the bounds' are not returned), as IPOPT
-    /// initialises only the equalities' this way: started too, they took Goddard's singular
-    /// arc to the iteration limit. `q.h` and `q.delta` are not used. `None` if the system
+    /// initialises only the equalities' this way: started too, they can take a singular arc
+    /// to the iteration limit. `q.h` and `q.delta` are not used. `None` if the system
     /// cannot be solved.
     pub fn least_squares_multipliers(
         &mut self,

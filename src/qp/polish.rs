@@ -62,10 +62,9 @@ impl ElasticQp {
             if let Some(l) = &last {
                 // Passes that settle change fewer constraints each time, and few: a change
                 // beyond a border's size, at the first pass or growing, means a face step far
-                // past the subproblem's solution, and each such face a new factorisation
-                // (lifting HS N = 100: thousands of constraints by the third pass; N = 200:
-                // 24 of the exact Hessian's 37 failed face steps began with one, none of the
-                // 16 that settled, which changed 11 at most): give up at once.
+                // past the subproblem's solution (thousands of constraints by the third pass),
+                // and each such face a new factorisation; passes that settle change about a
+                // dozen at most: give up at once.
                 let change = changed(l, &active);
                 if change > MAX_BORDER && change > last_change {
                     return Err(FaceError::Churn(change));

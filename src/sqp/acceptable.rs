@@ -3,13 +3,12 @@
 //!
 //! The solve ends `Acceptable` when its best iterate meets `acceptable_tol`, lies at least
 //! [`ACCEPTABLE_ITER`] iterations back, and the current iterate and the `ACCEPTABLE_ITER`
-//! before it are all feasible within `acceptable_tol`. The glider at trapezoidal N = 400
-//! took steps of 1e-13 for 300 iterations, each accepted, none better; Goddard at
-//! Hermite–Simpson N = 400 stays feasible with a dual residual stuck near 1e-4 (its singular
-//! arc). The feasibility of every one of those iterates
-//! matters: lifting at Hermite–Simpson N = 200 has an acceptable best iterate and then
-//! converges through less feasible iterates that lower the objective; ending it there
-//! returned J 1.2e-6 above the optimum.
+//! before it are all feasible within `acceptable_tol`. A solve near a flat optimum can take
+//! accepted steps of rounding size for hundreds of iterations, none better; on a singular
+//! arc the iterates stay feasible with a dual residual stuck far above `tol`. The
+//! feasibility of every one of those iterates matters: a solve can have an acceptable best
+//! iterate and then converge through less feasible iterates that still lower the
+//! objective, and ending it at the first would return an objective short of the optimum.
 
 /// Iterates without a better one after which a stalled solve ends (IPOPT's default too).
 pub(super) const ACCEPTABLE_ITER: usize = 15;
@@ -49,8 +48,8 @@ mod tests {
 
     #[test]
     fn infeasible_iterates_after_an_acceptable_best_one_do_not() {
-        // Lifting at HS N = 200: the best iterate is acceptable, the later ones are not
-        // feasible to 1e-6 though they still lower the objective.
+        // The best iterate is acceptable, the later ones are not feasible to 1e-6 though
+        // they still lower the objective.
         let mut primal = vec![1e-9; 5];
         primal.extend((0..40).map(|k| if k % 4 == 0 { 1e-7 } else { 1e-5 }));
         assert_eq!(fires_at(&primal, (4, 1e-7)), None);

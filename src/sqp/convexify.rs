@@ -171,7 +171,8 @@ impl Convexifier {
     /// outside S.
     ///
     /// Each row is weighed by its inverse squared size: the automatic scaling leaves some rows
-    /// 100 times larger than others (lifting: inverse dynamics against the defects), and
+    /// 100 times larger than others (algebraic rows such as inverse dynamics against the
+    /// collocation defects), and
     /// unweighed they would make the augmented matrix 10⁴ times worse conditioned than the
     /// row that needed μ. Any positive weights keep the term constant on the face.
     fn augmentation(
@@ -238,7 +239,7 @@ impl Convexifier {
             v
         };
         // After k failed tests in a row the next k calls skip it (`Backoff`): where the
-        // Hessian stays indefinite on the equalities (lifting: 79 of N = 200's 80
+        // Hessian stays indefinite on the equalities (as it can for all but a few
         // iterations) each test is two Cholesky factorisations that prove nothing.
         let passed = if self.ladder.due() {
             let passed = first_true(ladder.len(), |k| {
@@ -366,7 +367,7 @@ const FACE_MU: f64 = 1e6;
 /// last, then a bisection, so that a ladder that holds or fails throughout costs two
 /// factorisations. Those two run at once, the last on a second thread: the SQP's main
 /// thread has the machine to itself here, and on two cores the pair takes the time of one
-/// (the tests are a tenth of lifting's solve).
+/// (the tests can be a tenth of a solve).
 fn first_true(len: usize, holds: impl Fn(usize) -> bool + Sync) -> Option<usize> {
     if len == 0 {
         return None;

@@ -37,11 +37,9 @@ pub struct SqpSettings {
     /// [`super::MAX_INITIAL_MULTIPLIER`] (scaled); the penalty then starts at twice the
     /// largest of them if that exceeds `rho_init`. Starts from a solution
     /// ([`crate::run::SolveOptions::guess`], and each mesh after the first of
-    /// [`crate::run::SolveOptions::coarse`]) turn it on. Off by default: on, every row of the
-    /// reference table but one kept its status, several took far fewer iterations (the hang
-    /// glider's trapezoidal N = 100 21 instead of 156, N = 400 18 instead of 44, the
-    /// brachistochrone 5 instead of 15; lifting the same 33), but Goddard's Hermite–Simpson
-    /// N = 400 went from `Acceptable` after 216 iterations to the iteration limit.
+    /// [`crate::run::SolveOptions::coarse`]) turn it on. Off by default: on, several rows of
+    /// the reference table took far fewer iterations, but one with a singular arc went from
+    /// `Acceptable` to the iteration limit.
     pub least_squares_multipliers: bool,
     /// Print the iteration log.
     pub verbose: bool,

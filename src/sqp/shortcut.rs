@@ -6,11 +6,12 @@
 //!   face (the step box's bounds included) and adds or drops the constraints this
 //!   subproblem needs, each change a bordered solve with the factors of one face. The
 //!   subproblem is strictly convex, so its point is the one Clarabel and polishing would
-//!   have found (lifting HS N = 50: the same 55 iterations, and 53 of them need no
-//!   interior-point solve, against 28 when polishing passes from d = 0 were the warm start:
-//!   they mispredicted dozens of constraints at the first pass and then diverged). After k
+//!   have found, and most iterations need no interior-point solve (polishing passes from
+//!   d = 0 as the warm start mispredict dozens of constraints at the first pass and then
+//!   diverge). After k
 //!   failures in a row the next attempt waits k iterations (up to 4): where the active set
-//!   keeps changing (the glider) failed attempts cost more than they save. The SQP tries
+//!   keeps changing (a long unconstrained arc whose bounds come and go) failed attempts cost
+//!   more than they save. The SQP tries
 //!   the same warm start on the subproblem with the exact Hessian where that is not
 //!   provably convex (with its own count of failures, to which an attempt after a step whose
 //!   face needed a shift counts unmade), and keeps the point if the Hessian is positive
@@ -25,7 +26,7 @@
 //! Either step is the elastic one only while ρ exceeds its multipliers, so either is kept
 //! only then — except at the largest ρ, where the multipliers of a badly scaled problem can
 //! exceed any penalty. When the plain form's multipliers exceed ρ although the elastic
-//! subproblem needed no slack, they are not unique (Goddard's singular arc): the interior
+//! subproblem needed no slack, they are not unique (a singular arc): the interior
 //! point method then takes twice the iterations of the elastic form and the SQP a different
 //! path, so the solve gives its turn to the elastic form for good.
 
@@ -133,8 +134,8 @@ impl Shortcuts {
     /// form's (its multipliers [`within`] the penalty; multipliers beyond it without slack
     /// mark the solve degenerate). Besides the step's subproblem, the SQP's others that
     /// Clarabel must solve (a second-order correction, the exact Hessian's trial) take it:
-    /// it costs about a third of the elastic form's solve (lifting HS N = 200: 0.47 s
-    /// against 1.2 s for a correction). `None` where it is not due or not kept; the caller
+    /// it costs about a third of the elastic form's solve. `None` where it is not due or not
+    /// kept; the caller
     /// then solves the elastic form.
     pub(super) fn plain_form(
         &mut self,
@@ -168,9 +169,9 @@ impl Shortcuts {
     /// Whether a warm start of the exact-Hessian subproblem is worth trying: the last
     /// subproblem was consistent, the wait after failed ones is over, and the last step's face
     /// did not need a shift to make the exact Hessian positive definite (`shifted`). After
-    /// such a face the dual active set fails at the neighbouring ones (lifting HS N = 50: all
-    /// 7 such attempts, 0.2 s; at 6 of them dozens of the step box's bounds joined the face
-    /// at once and made it singular), so a due attempt there counts as failed unmade.
+    /// such a face the dual active set fails at the neighbouring ones (dozens of the step
+    /// box's bounds join the face at once and make it singular), so a due attempt there
+    /// counts as failed unmade.
     pub(super) fn exact_due(&mut self, shifted: bool) -> bool {
         let due = self.consistent && self.exact.due();
         if due && shifted {
