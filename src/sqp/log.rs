@@ -42,6 +42,30 @@ pub struct IterationLog {
     /// ... and its wall time.
     #[serde(default)]
     pub iteration_seconds: f64,
+    /// The iteration took more than [`EXPENSIVE`] times the median of the ones before it.
+    #[serde(default)]
+    pub expensive: bool,
+}
+
+/// An iteration taking this many times the median iteration counts as expensive.
+pub const EXPENSIVE: f64 = 5.0;
+
+impl IterationLog {
+    /// Why the iteration was expensive, as the log prints it; `None` if it was not.
+    pub fn expense(&self) -> Option<String> {
+        self.expensive.then(|| {
+            format!(
+                "iteration {} took {:.3} s: {} line-search trial{}, {} Clarabel solve{} ({} interior-point iterations)",
+                self.iter,
+                self.iteration_seconds,
+                self.line_search_trials,
+                if self.line_search_trials == 1 { "" } else { "s" },
+                self.qp_solves,
+                if self.qp_solves == 1 { "" } else { "s" },
+                self.iteration_qp_iterations
+            )
+        })
+    }
 }
 
 /// Receives the progress of a solve.
@@ -63,7 +87,7 @@ impl Observer for PrintLog {
         }
         if l.iter.is_multiple_of(20) {
             eprintln!(
-                "{:>4} {:>15} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>8}",
+                "{:>5} {:>15} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>3} {:>3} {:>5} {:>8}",
                 "iter",
                 "objective",
                 "inf_pr",
@@ -74,11 +98,14 @@ impl Observer for PrintLog {
                 "box",
                 "rho",
                 "qp_it",
+                "ls",
+                "nqp",
+                "ip_it",
                 "time_s"
             );
         }
         eprintln!(
-            "{:>4}{} {:>15.8e} {:>9.2e} {:>9.2e} {:>9.2e} {:>8.2e} {:>8.2e} {:>8.1e} {:>8.1e} {:>5} {:>8.3}",
+            "{:>4}{} {:>15.8e} {:>9.2e} {:>9.2e} {:>9.2e} {:>8.2e} {:>8.2e} {:>8.1e} {:>8.1e} {:>5} {:>3} {:>3} {:>5} {:>8.3}",
             l.iter,
             if l.exact_hessian || l.iter == 0 {
                 ' '
@@ -94,8 +121,14 @@ impl Observer for PrintLog {
             l.trust_box,
             l.penalty,
             l.qp_iterations,
+            l.line_search_trials,
+            l.qp_solves,
+            l.iteration_qp_iterations,
             l.seconds
         );
+        if let Some(why) = l.expense() {
+            eprintln!("     ^ expensive: {why}");
+        }
     }
     fn warn(&mut self, message: &str) {
         if !self.quiet {

@@ -134,6 +134,21 @@ pub struct SqpResult {
 /// norm).
 pub const MAX_INITIAL_MULTIPLIER: f64 = 1e3;
 
+/// Whether an iteration of `seconds` is expensive beside the iterations of `history` (the
+/// start's line aside): [`log::EXPENSIVE`] times their median, once there are a few.
+fn is_expensive(history: &[IterationLog], seconds: f64) -> bool {
+    let mut earlier: Vec<f64> = history
+        .iter()
+        .skip(1)
+        .map(|l| l.iteration_seconds)
+        .collect();
+    if earlier.len() < 3 {
+        return false;
+    }
+    earlier.sort_by(f64::total_cmp);
+    seconds > log::EXPENSIVE * earlier[earlier.len() / 2]
+}
+
 /// Solves `nlp` from its initial point.
 pub fn solve(nlp: &dyn Nlp, settings: &SqpSettings, observer: &mut dyn Observer) -> SqpResult {
     Sqp::new(nlp, settings).run(observer)
@@ -292,6 +307,11 @@ impl<'a> Sqp<'a> {
             qp_solves: qp_solves - mark.qp_solves,
             iteration_qp_iterations: t.qp_total - mark.tally.qp_total,
             iteration_seconds: seconds - mark.seconds,
+            expensive: false,
+        };
+        let log = IterationLog {
+            expensive: is_expensive(&st.history, log.iteration_seconds),
+            ..log
         };
         st.mark = state::Mark {
             tally: st.tally.clone(),
