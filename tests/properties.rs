@@ -516,7 +516,7 @@ fn violation(tr: &Transcription<Lq>, x: &[f64]) -> f64 {
 }
 
 proptest! {
-    #![proptest_config(cases(200))]
+    #![proptest_config(cases(2000))]
     #[test]
     fn random_lq_problems_agree_with_clarabel(lq in lq_strategy(), intervals in 2usize..=8) {
         let tr = Transcription::new(&lq, Method::Trapezoidal, intervals);
@@ -832,12 +832,14 @@ fn unstable_bounded_lq_converges_where_the_reference_is_infeasible() {
     assert!(violation(&tr, &z) > 1e-2);
 }
 
-/// Found by `random_lq_problems_agree_with_clarabel` at about 20 000 cases, and still open: a
-/// feasible problem (nothing constrains the final state) whose unstable states grow to ~1e4
-/// under a weak control; the SQP stalls with the penalty at its largest and reports it
-/// `Infeasible`.
+/// Found by `random_lq_problems_agree_with_clarabel` at about 20 000 cases: a feasible
+/// problem (nothing constrains the final state) whose unstable states grow to ~1e4 under a
+/// weak control. The steps ran to the largest step box along the constraints' null space,
+/// each changing the constraints little; the test of whether the model was exact compared
+/// the linearisation's rounding (of terms ~1e2) with that small change, so the box never grew
+/// past `trust_box`, and after 20 such iterations the stall test reported `Infeasible`. The
+/// rounding is now compared with the terms of `J d`.
 #[test]
-#[ignore = "known failure: reported Infeasible (see the doc comment)"]
 fn weakly_controlled_unstable_lq_is_feasible() {
     let lq = found_lq(
         [

@@ -11,21 +11,23 @@ use super::{Observer, Sqp, SqpStatus, TUNING};
 /// Whether the objective `f` and constraints `c` reached by a step from `f0`, `c0` are what
 /// its quadratic model and linearisation predicted, to rounding: the errors relative to the
 /// predicted changes, so that a short step of a nonlinear problem (whose model errors shrink
-/// with its length) does not count.
+/// with its length) does not count. A linearisation's rounding error is relative to the
+/// terms `J_ij d_j` it sums, not to their sum `c_change`: a long step along the constraints'
+/// null space (the states of an unstable system growing) changes them little and rounds
+/// like its terms. `c_terms` is the largest row sum of their magnitudes.
 fn model_is_exact(
     (f0, f, f_model): (f64, f64, f64),
-    (c0, c, c_model): (&[f64], &[f64], &[f64]),
+    (c, c_model, c_terms): (&[f64], &[f64], f64),
 ) -> bool {
     let rounding = TUNING.model_rounding;
     let max_abs = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0_f64, |a, x| a.max(x.abs()));
-    let c_change = max_abs(&mut c0.iter().zip(c_model).map(|(a, b)| b - a));
     let c_error = max_abs(&mut c.iter().zip(c_model).map(|(a, b)| b - a));
-    (f - f_model).abs() <= rounding * (f_model - f0).abs() && c_error <= rounding * c_change
+    (f - f_model).abs() <= rounding * (f_model - f0).abs() && c_error <= rounding * c_terms
 }
 
-/// The model's predictions at a step: the objective and the constraints, each before and
-/// predicted.
-type Prediction = ((f64, f64), (Vec<f64>, Vec<f64>));
+/// The model's predictions at a step: the objective before and predicted, the constraints
+/// predicted, and the largest row sum of the magnitudes of the terms of `J d`.
+type Prediction = ((f64, f64), (Vec<f64>, f64));
 
 impl Sqp<'_> {
     /// Moves `it` to `xn`, reached with step length `alpha` along `step`.
@@ -52,8 +54,8 @@ impl Sqp<'_> {
                 // constraints were exact to rounding (a linear-quadratic problem): nothing is
                 // gained by trusting the model less than fully (beyond `trust_box` too: the
                 // solution of a badly scaled linear-quadratic problem can lie far outside it).
-                if let Some(((f0, f_model), (c0, c_model))) = model
-                    && model_is_exact((f0, it.p.f, f_model), (&c0, &it.p.c, &c_model))
+                if let Some(((f0, f_model), (c_model, c_terms))) = model
+                    && model_is_exact((f0, it.p.f, f_model), (&it.p.c, &c_model, c_terms))
                 {
                     st.glob.trust =
                         (TUNING.exact_model_growth * st.glob.trust).max(self.set.trust_box);
@@ -141,6 +143,10 @@ impl Sqp<'_> {
         let gd: f64 = m.g.iter().zip(d).map(|(a, b)| a * b).sum();
         let jd = self.jac_times(&m.jv, d);
         let c: Vec<f64> = it.p.c.iter().zip(&jd).map(|(c, jd)| c + jd).collect();
-        ((it.p.f, it.p.f + gd + 0.5 * hdd), (it.p.c.clone(), c))
+        let abs_jv: Vec<f64> = m.jv.iter().map(|v| v.abs()).collect();
+        let abs_d: Vec<f64> = d.iter().map(|v| v.abs()).collect();
+        let terms = self.jac_times(&abs_jv, &abs_d);
+        let c_terms = terms.iter().fold(0.0_f64, |a, v| a.max(*v));
+        ((it.p.f, it.p.f + gd + 0.5 * hdd), (c, c_terms))
     }
 }

@@ -42,13 +42,17 @@ pub struct IterationLog {
     /// ... and its wall time.
     #[serde(default)]
     pub iteration_seconds: f64,
-    /// The iteration took more than [`EXPENSIVE`] times the median of the ones before it.
+    /// The iteration took more than [`EXPENSIVE`] times the median of the ones before it
+    /// (and at least [`EXPENSIVE_FLOOR`]).
     #[serde(default)]
     pub expensive: bool,
 }
 
-/// An iteration taking this many times the median iteration counts as expensive.
+/// An iteration taking this many times the median iteration counts as expensive, ...
 pub const EXPENSIVE: f64 = 5.0;
+/// ... if it takes this long at least (seconds): shorter ones are at the scale of the
+/// scheduler's noise.
+pub const EXPENSIVE_FLOOR: f64 = 0.05;
 
 impl IterationLog {
     /// Why the iteration was expensive, as the log prints it; `None` if it was not.

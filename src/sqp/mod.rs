@@ -146,7 +146,7 @@ fn is_expensive(history: &[IterationLog], seconds: f64) -> bool {
         return false;
     }
     earlier.sort_by(f64::total_cmp);
-    seconds > log::EXPENSIVE * earlier[earlier.len() / 2]
+    seconds > log::EXPENSIVE * earlier[earlier.len() / 2] && seconds > log::EXPENSIVE_FLOOR
 }
 
 /// Solves `nlp` from its initial point.
