@@ -14,7 +14,7 @@ impl Observer for PrintLog {
         }
         if l.iter.is_multiple_of(20) {
             eprintln!(
-                "{:>4} {:>15} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>8}",
+                "{:>5} {:>15} {:>9} {:>9} {:>9} {:>8} {:>8} {:>8} {:>8} {:>5} {:>3} {:>3} {:>5} {:>8}",
                 "iter",
                 "objective",
                 "inf_pr",
@@ -25,11 +25,14 @@ impl Observer for PrintLog {
                 "box",
                 "rho",
                 "qp_it",
+                "ls",
+                "nqp",
+                "ip_it",
                 "time_s"
             );
         }
         eprintln!(
-            "{:>4}{} {:>15.8e} {:>9.2e} {:>9.2e} {:>9.2e} {:>8.2e} {:>8.2e} {:>8.1e} {:>8.1e} {:>5} {:>8.3}",
+            "{:>4}{} {:>15.8e} {:>9.2e} {:>9.2e} {:>9.2e} {:>8.2e} {:>8.2e} {:>8.1e} {:>8.1e} {:>5} {:>3} {:>3} {:>5} {:>8.3}",
             l.iter,
             if l.exact_hessian || l.iter == 0 {
                 ' '
@@ -45,8 +48,14 @@ impl Observer for PrintLog {
             l.trust_box,
             l.penalty,
             l.qp_iterations,
+            l.line_search_trials,
+            l.qp_solves,
+            l.iteration_qp_iterations,
             l.seconds
         );
+        if let Some(why) = l.expense() {
+            eprintln!("     ^ expensive: {why}");
+        }
     }
     fn note(&mut self, message: &str) {
         if !self.quiet {

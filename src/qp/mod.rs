@@ -18,12 +18,19 @@
 //! solver is kept alive across iterations (data updates keep its symbolic factorisation).
 
 mod active_set;
+mod blocked;
 mod consistent;
+mod face;
+mod face_kkt;
+mod multipliers;
 mod polish;
+mod status;
+
+pub use status::{FaceError, QpError, QpStatus};
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
-    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SupportedConeT,
 };
 
 /// Clarabel's default static regularisation, and the most [`ElasticQp::regularise_more`]
@@ -45,8 +52,8 @@ pub struct Pattern {
 impl Pattern {
     pub fn new(nrows: usize, ncols: usize, entries: &[(usize, usize)]) -> Self {
         // A counting sort by column, then each (short) column by row: the face systems'
-        // patterns hold ~10⁵ entries, and one comparison sort of them all cost a tenth of
-        // the lifting solve.
+        // patterns hold ~10⁵ entries, and one comparison sort of them all can cost a tenth
+        // of a solve.
         let mut start = vec![0; ncols + 1];
         entries.iter().for_each(|&(_, c)| start[c + 1] += 1);
         for c in 0..ncols {
@@ -217,6 +224,11 @@ fn set_bound_rhs(q: &QpData, b: &mut [f64]) {
     }
 }
 
+/// Clarabel's refusal of a subproblem's data, as an error.
+fn rejected(e: impl std::fmt::Display) -> QpError {
+    QpError(e.to_string())
+}
+
 /// What one QP solve returned.
 #[derive(Clone, Debug)]
 pub struct QpSolution {
@@ -228,7 +240,7 @@ pub struct QpSolution {
     /// Bound multipliers, positive when the upper bound is active.
     pub z: Vec<f64>,
     pub iterations: u32,
-    pub status: SolverStatus,
+    pub status: QpStatus,
 }
 
 /// The data of one subproblem, in the SQP's scaled variables.
@@ -275,9 +287,13 @@ pub struct ElasticQp {
     pvals: Vec<f64>,
     avals: Vec<f64>,
     /// Polishing's KKT assembly and factorisation (built by the first polish).
-    face_kkt: Option<polish::FaceKkt>,
+    face_kkt: Option<face_kkt::FaceKkt>,
     /// The same subproblem without slacks.
     consistent: consistent::ConsistentQp,
+    /// Clarabel solves so far, of either form.
+    solves: usize,
+    /// The generation of the face systems' subproblem (see `face.rs`).
+    generation: u64,
 }
 
 impl ElasticQp {
@@ -329,6 +345,8 @@ impl ElasticQp {
             avals: Vec::new(),
             face_kkt: None,
             consistent: consistent::ConsistentQp::new(n, hess, jac, cl, cu),
+            solves: 0,
+            generation: 0,
         }
     }
 
@@ -336,8 +354,8 @@ impl ElasticQp {
     /// polishing passes and the active-set method), whose subproblems must then hold zeros
     /// there; a face subproblem that does not is given up. The SQP's Hessian pattern holds the
     /// augmented term `J_Eᵀ J_E` beside the Lagrangian's blocks, and on a face that term is
-    /// zero: without its entries the face systems of lifting HS N = 50 have a seventh of the
-    /// Hessian entries (23 285 of the 168 645 listed), and their factors much less fill.
+    /// zero: without its entries the face systems can have a seventh of the Hessian entries
+    /// listed, and their factors much less fill.
     pub fn with_face_hessian(mut self, keep: Vec<bool>) -> Self {
         assert_eq!(keep.len(), self.hess.len(), "one mark per Hessian entry");
         self.face_hess = keep;
@@ -358,6 +376,11 @@ impl ElasticQp {
         more
     }
 
+    /// How many subproblems Clarabel was given to solve, in either form.
+    pub fn solves(&self) -> usize {
+        self.solves
+    }
+
     /// Forgets the Clarabel solver so that the next solve sets it up afresh.
     pub fn reset(&mut self) {
         self.solver = None;
@@ -365,9 +388,10 @@ impl ElasticQp {
     }
 
     /// Solves the subproblem without slacks (ρ is not used): Clarabel's answer, whatever its
-    /// status — `PrimalInfeasible` when the linearisation is inconsistent within the bounds.
-    /// `None` if Clarabel refuses the data.
-    pub fn solve_consistent(&mut self, q: &QpData) -> Option<QpSolution> {
+    /// status — `PrimalInfeasible` when the linearisation is inconsistent within the bounds;
+    /// an error if Clarabel refuses the data.
+    pub fn solve_consistent(&mut self, q: &QpData) -> Result<QpSolution, QpError> {
+        self.solves += 1;
         let settings = self.settings(q.tol);
         self.consistent.solve(q, settings)
     }
@@ -388,9 +412,10 @@ impl ElasticQp {
             .expect("valid Clarabel settings")
     }
 
-    /// Solves one subproblem. Returns `None` only when Clarabel refuses the data (which the
-    /// caller treats as a numerical failure).
-    pub fn solve(&mut self, q: &QpData) -> Result<QpSolution, String> {
+    /// Solves one subproblem: Clarabel's answer, whatever its status; an error only when
+    /// Clarabel refuses the data (which the caller treats as a numerical failure).
+    pub fn solve(&mut self, q: &QpData) -> Result<QpSolution, QpError> {
+        self.solves += 1;
         let (n, m) = (self.n, self.m);
         // P values: caller's entries, then the diagonal (δ on d, a tiny curvature on s so
         // that the slack block is not exactly singular).
@@ -419,18 +444,17 @@ impl ElasticQp {
         let reuse = self.solver.is_some();
         if reuse {
             let s = self.solver.as_mut().expect("checked");
-            s.update_settings(settings).map_err(|e| e.to_string())?;
-            s.update_P(&pvals).map_err(|e| e.to_string())?;
-            s.update_A(&avals).map_err(|e| e.to_string())?;
-            s.update_q(&qv).map_err(|e| e.to_string())?;
-            s.update_b(&b).map_err(|e| e.to_string())?;
+            s.update_settings(settings).map_err(rejected)?;
+            s.update_P(&pvals).map_err(rejected)?;
+            s.update_A(&avals).map_err(rejected)?;
+            s.update_q(&qv).map_err(rejected)?;
+            s.update_b(&b).map_err(rejected)?;
         } else {
             let p = self.p_pat.matrix(pvals.clone());
             let a = self.a_pat.matrix(avals.clone());
             let cones = [SupportedConeT::NonnegativeConeT(self.m_a)];
-            self.solver = Some(
-                DefaultSolver::new(&p, &qv, &a, &b, &cones, settings).map_err(|e| e.to_string())?,
-            );
+            self.solver =
+                Some(DefaultSolver::new(&p, &qv, &a, &b, &cones, settings).map_err(rejected)?);
         }
         self.pvals = pvals;
         self.avals = avals;
@@ -448,7 +472,7 @@ impl ElasticQp {
             lambda,
             z: zb,
             iterations: sol.iterations,
-            status: sol.status,
+            status: sol.status.into(),
         })
     }
 }
@@ -485,7 +509,7 @@ mod tests {
             tol: 1e-10,
         };
         let s = qp.solve(&data).unwrap();
-        assert_eq!(s.status, SolverStatus::Solved);
+        assert_eq!(s.status, QpStatus::Solved);
         assert!((s.d[0] - 0.5).abs() < 1e-8 && (s.d[1] - 0.5).abs() < 1e-8);
         assert!((s.lambda[0] + 0.5).abs() < 1e-7, "{:?}", s.lambda);
         assert!(s.s[0] < 1e-8);
@@ -523,7 +547,7 @@ mod tests {
         };
         let e = qp.solve(&data).unwrap();
         let c = qp.solve_consistent(&data).unwrap();
-        assert_eq!(c.status, SolverStatus::Solved);
+        assert_eq!(c.status, QpStatus::Solved);
         for (x, y) in [(&c.d, &e.d), (&c.lambda, &e.lambda)] {
             assert!(
                 x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-7),
@@ -542,7 +566,7 @@ mod tests {
         assert!(
             matches!(
                 c.status,
-                SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
+                QpStatus::PrimalInfeasible | QpStatus::AlmostPrimalInfeasible
             ),
             "{:?}",
             c.status
