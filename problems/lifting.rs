@@ -91,7 +91,47 @@ fn run_lifting(o: &SolveOptions) -> Result<run::Run, RunError> {
     let problem = Lifting::new(params);
     let mut r = run::solve(&problem, o)?;
     report::extend(&problem, &mut r)?;
+    r.files.extend(opensim_files(&problem, &r.solution)?);
     Ok(r)
+}
+
+/// The body model and the solution's motion at its collocation points in OpenSim's formats
+/// (`crate::multibody::opensim`): joints named as [`JOINTS`], coordinates `JOINT_angle`
+/// with the joint ranges, the upright posture (spec §1) as the model's default.
+pub fn opensim_files(
+    problem: &Lifting,
+    sol: &crate::solution::Solution,
+) -> Result<Vec<(String, String)>, RunError> {
+    use crate::multibody::opensim::{self, Coordinate, Motion};
+    let p = &problem.params;
+    let upright = [90.0, 0.0, 0.0, -180.0, 0.0];
+    let coordinates: Vec<Coordinate> = (0..5)
+        .map(|j| Coordinate {
+            joint: JOINTS[j].into(),
+            name: format!("{}_angle", JOINTS[j]),
+            range: (
+                p.joint_min_deg[j].to_radians(),
+                p.joint_max_deg[j].to_radians(),
+            ),
+            default: f64::to_radians(upright[j]),
+        })
+        .collect();
+    let part = |rows: &[Vec<f64>], from: usize| -> Vec<Vec<f64>> {
+        rows.iter().map(|r| r[from..from + 5].to_vec()).collect()
+    };
+    let motion = Motion {
+        time: sol.time.clone(),
+        q: part(&sol.states, 0),
+        qd: part(&sol.states, 5),
+        qdd: part(&sol.controls, 0),
+        tau: part(&sol.controls, 5),
+    };
+    Ok(opensim::files(
+        &problem.chain,
+        "lifting",
+        &coordinates,
+        &motion,
+    )?)
 }
 
 // ANCHOR: params

@@ -37,6 +37,9 @@ pub struct Run {
     pub figures: Vec<(String, String)>,
     /// Problem-specific text printed after the summary.
     pub report: String,
+    /// Further files to write beside the solution, `(file name, contents)`: e.g. the
+    /// OpenSim model and motion of a multibody problem.
+    pub files: Vec<(String, String)>,
 }
 
 /// Errors that stop a run before or after the solve (a failed solve is a status, not this).
@@ -56,6 +59,8 @@ pub enum RunError {
     Output(#[from] SolutionError),
     #[error("cannot draw figure {name}: {message}")]
     Plot { name: String, message: String },
+    #[error("OpenSim export: {0}")]
+    Export(#[from] crate::multibody::opensim::ExportError),
 }
 
 /// Parameters that can check their own physical ranges.
@@ -339,14 +344,15 @@ fn finish(mut solution: Solution, warnings: Vec<String>) -> Result<Run, RunError
         solution,
         figures: vec![("trajectory.svg".into(), svg)],
         report: String::new(),
+        files: Vec::new(),
     })
 }
 
-/// Writes the solution, the CSV and every figure into `dir`.
+/// Writes the solution, the CSV, every figure and every further file into `dir`.
 pub fn write(run: &Run, dir: &Path) -> Result<(), RunError> {
     run.solution.write(dir)?;
-    for (name, svg) in &run.figures {
-        crate::solution::write_atomic(&dir.join(name), svg.as_bytes())?;
+    for (name, text) in run.figures.iter().chain(&run.files) {
+        crate::solution::write_atomic(&dir.join(name), text.as_bytes())?;
     }
     Ok(())
 }

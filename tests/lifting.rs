@@ -293,3 +293,49 @@ fn an_unreachable_box_position_is_reported_infeasible() {
     // The straight-arm reach falls short of x = 3 m by at least 0.7 m.
     assert!(amount > 0.7, "{text}");
 }
+
+/// The OpenSim export of the solved lift is the spec's body and the solved motion: the
+/// segments' masses, the joint ranges in radians, the hip's pin turned over (its π twist),
+/// predyn's τ at every collocation point and the wrist where the chain puts it.
+#[test]
+fn the_opensim_export_is_the_spec_body_and_the_solved_motion() {
+    let (lift, sol) = solved();
+    let files = predyn::problems::lifting::opensim_files(lift, sol).unwrap();
+    let file = |name: &str| &files.iter().find(|(n, _)| n == name).unwrap().1;
+    let model = file("model.osim");
+    for (name, mass) in [
+        ("shank", "9.68"),
+        ("thigh", "33.48"),
+        ("trunk", "41.65"),
+        ("upper_arm", "6.36"),
+        ("forearm", "4.8"),
+        ("head", "6"),
+        ("box", "9"),
+    ] {
+        let body = &model[model.find(&format!("<Body name=\"{name}\">")).unwrap()..];
+        assert!(body.contains(&format!("<mass>{mass}</mass>")), "{name}");
+    }
+    let hip = &model[model.find("<PinJoint name=\"hip\">").unwrap()..];
+    let hip = &hip[..hip.find("</PinJoint>").unwrap()];
+    let (lo, hi) = (-20f64.to_radians(), 130f64.to_radians());
+    assert!(hip.contains(&format!("<range>{lo} {hi}</range>")), "{hip}");
+    assert!(hip.contains(&format!(
+        "<orientation>{} 0 0</orientation>",
+        std::f64::consts::PI
+    )));
+    let rows = |name: &str| -> Vec<Vec<f64>> {
+        let body = file(name).split_once("endheader\n").unwrap().1;
+        body.lines()
+            .skip(1)
+            .map(|l| l.split('\t').map(|v| v.parse().unwrap()).collect())
+            .collect()
+    };
+    let (torques, positions) = (rows("torques.sto"), rows("positions.sto"));
+    assert_eq!(torques.len(), sol.time.len());
+    for (j, (tau, pos)) in torques.iter().zip(&positions).enumerate() {
+        assert_eq!(tau[0], sol.time[j]);
+        assert_eq!(tau[1..], sol.controls[j][5..10]);
+        let wrist = lift.chain.point(&sol.states[j][..5], WRIST, 0.0);
+        assert_eq!(pos[11..13], wrist, "box_x, box_y: the wrist");
+    }
+}

@@ -359,6 +359,12 @@ fn command_line_writes_the_outputs_of_the_default_variant() {
         "joint_angles.svg",
         "joint_torques.svg",
         "balance.svg",
+        "model.osim",
+        "motion.mot",
+        "states.sto",
+        "accelerations.sto",
+        "torques.sto",
+        "positions.sto",
     ] {
         assert!(res.join(f).is_file(), "{f} written");
     }

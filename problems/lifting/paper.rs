@@ -545,6 +545,8 @@ pub fn run(params: LiftingParams, o: &SolveOptions) -> Result<run::Run, RunError
     let problem = LiftingPaper::new(params);
     let mut r = run::solve_spline(&problem, &paper_mesh(), o)?;
     report::extend(&problem.lift, &mut r)?;
+    r.files
+        .extend(super::opensim_files(&problem.lift, &r.solution)?);
     let paper = checks(&problem.lift, &r.solution);
     // The default variant's solution, when `predyn solve lifting` left one here.
     let other = Solution::read(std::path::Path::new(COLLOCATION_DIR))

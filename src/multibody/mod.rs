@@ -55,6 +55,8 @@
 
 use crate::scalar::{Scalar, c};
 
+pub mod opensim;
+
 /// Whether a row's θ is a joint variable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Joint {
