@@ -27,7 +27,7 @@ pub struct Cli {
 pub enum Command {
     /// List the registered problems.
     List,
-    /// Solve a problem and write solution.json, trajectory.csv and figures.
+    /// Solve a problem and write solution.json, trajectory.csv, figures and report.html.
     Solve {
         /// Problem name (see `predyn list`).
         name: String,
@@ -73,6 +73,10 @@ pub enum Command {
     Show {
         /// A directory written by `predyn solve`, or its solution.json.
         path: PathBuf,
+        /// Also write the directory's report.html again from its solution.json, report.json
+        /// and figures.
+        #[arg(long)]
+        html: bool,
     },
     /// Solve every reference problem and print the markdown comparison page
     /// (book/src/reference-problems.md).
@@ -120,9 +124,17 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
             print!("{}", crate::reference::reference_page());
             Ok(ExitCode::SUCCESS)
         }
-        Command::Show { path } => {
+        Command::Show { path, html } => {
             let s = Solution::read(&path)?;
             print!("{}", s.summary());
+            if html {
+                let dir = match path.is_dir() {
+                    true => path.as_path(),
+                    false => path.parent().unwrap_or(std::path::Path::new(".")),
+                };
+                let page = crate::html::rebuild(dir)?;
+                println!("  report written to {}", page.display());
+            }
             Ok(ExitCode::SUCCESS)
         }
         Command::Solve {

@@ -5,6 +5,7 @@
 //! Clarabel QP subproblems ([`qp`]); [`solution`] holds and writes the result.
 pub mod cli;
 pub mod derivatives;
+pub mod html;
 pub mod multibody;
 pub mod nlp;
 pub mod plot;

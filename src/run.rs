@@ -40,6 +40,8 @@ pub struct Run {
     /// Further files to write beside the solution, `(file name, contents)`: e.g. the
     /// OpenSim model and motion of a multibody problem.
     pub files: Vec<(String, String)>,
+    /// The motion to animate in `report.html` (a multibody problem's).
+    pub animation: Option<crate::html::Animation>,
 }
 
 /// Errors that stop a run before or after the solve (a failed solve is a status, not this).
@@ -345,16 +347,18 @@ fn finish(mut solution: Solution, warnings: Vec<String>) -> Result<Run, RunError
         figures: vec![("trajectory.svg".into(), svg)],
         report: String::new(),
         files: Vec::new(),
+        animation: None,
     })
 }
 
-/// Writes the solution, the CSV, every figure and every further file into `dir`.
+/// Writes the solution, the CSV, every figure, every further file and the HTML report
+/// ([`crate::html::write`]) into `dir`.
 pub fn write(run: &Run, dir: &Path) -> Result<(), RunError> {
     run.solution.write(dir)?;
     for (name, text) in run.figures.iter().chain(&run.files) {
         crate::solution::write_atomic(&dir.join(name), text.as_bytes())?;
     }
-    Ok(())
+    crate::html::write(run, dir)
 }
 
 #[cfg(test)]

@@ -56,7 +56,13 @@ fn solve_writes_the_results_and_show_reads_them_back() {
     let o = solve_block_move(&dir);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     assert_eq!(stderr(&o), "", "--quiet prints no log");
-    for f in ["solution.json", "trajectory.csv", "trajectory.svg"] {
+    for f in [
+        "solution.json",
+        "trajectory.csv",
+        "trajectory.svg",
+        "report.html",
+        "report.json",
+    ] {
         assert!(dir.join(f).is_file(), "{f} missing");
     }
     // No temporary or probe files are left behind.
@@ -64,7 +70,7 @@ fn solve_writes_the_results_and_show_reads_them_back() {
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
-    assert_eq!(names.len(), 3, "{names:?}");
+    assert_eq!(names.len(), 5, "{names:?}");
 
     let s = Solution::read(&dir).unwrap();
     assert_eq!(s.problem, "block_move");

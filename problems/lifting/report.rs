@@ -877,7 +877,87 @@ pub fn stick_figure_svg(problem: &Lifting, sol: &Solution) -> Result<String, Str
     Ok(svg)
 }
 
-/// Adds the figures of spec §5 (paper Figs. 6–9) and the balance summary to `run`.
+/// Instants of the animation of `report.html`.
+pub const ANIMATION_FRAMES: usize = 121;
+
+/// The lift for `report.html`: the stick figure (ankle … wrist, the head) and the box at
+/// evenly spaced instants over the floor, the feet and the shelf, with TMA, TMA with the
+/// box, x_cop (each with the base of support as its range) and the ankle torque.
+pub fn animation(problem: &Lifting, sol: &Solution) -> crate::html::Animation {
+    use crate::html::{Animation, Line, Quantity, Scene, Style};
+    let params = &problem.params;
+    let (t0, tf) = (sol.time[0], *sol.time.last().expect("non-empty grid"));
+    let time: Vec<f64> = (0..ANIMATION_FRAMES)
+        .map(|k| t0 + (tf - t0) * k as f64 / (ANIMATION_FRAMES - 1) as f64)
+        .collect();
+    let (mut frames, mut values) = (Vec::new(), vec![Vec::new(); 4]);
+    for &t in &time {
+        let (x, u) = sample(problem, sol, t);
+        let (q, qd, qdd, tau) = split(&x, &u);
+        let p = posture(problem, &q, t);
+        let pt = |c: &(f64, f64)| [c.0, c.1];
+        frames.push(Scene {
+            lines: vec![
+                p.chain.iter().map(pt).collect(),
+                p.head.iter().map(pt).collect(),
+            ],
+            rects: vec![p.rect],
+        });
+        let (tma, tma_box, cop) = cop_and_tma(problem, &q, &qd, &qdd, &tau);
+        // x_cop is undefined where the ground would have to pull (F_y ≤ 0).
+        for (v, x) in values.iter_mut().zip([tma, tma_box, cop, tau[0]]) {
+            v.push(x.is_finite().then_some(x));
+        }
+    }
+    let last = frames.last().expect("frames").rects[0];
+    let bos = Some((params.heel, params.toe));
+    let names = [
+        ("TMA", "m", bos),
+        ("TMA with the box", "m", bos),
+        ("x_cop", "m", bos),
+        ("ankle torque τ1", "N·m", None),
+    ];
+    let line = |points: Vec<[f64; 2]>, stroke: &str, width: f64| Line {
+        points,
+        style: Style::line(stroke, width),
+    };
+    Animation {
+        background: vec![
+            line(
+                vec![[params.heel - 0.3, 0.0], [last[1] + 0.2, 0.0]],
+                "#000",
+                1.0,
+            ),
+            line(vec![[params.heel, 0.0], [params.toe, 0.0]], "#784f28", 5.0),
+            line(
+                vec![[last[0] - 0.06, last[2]], [last[1] + 0.06, last[2]]],
+                "#969696",
+                3.0,
+            ),
+        ],
+        frames,
+        line_styles: vec![Style::line("#0a195a", 4.0), Style::line("#0a195a", 6.0)],
+        rect_styles: vec![Style {
+            stroke: "#8c5a28".into(),
+            width: 1.0,
+            fill: "#e3c9a6".into(),
+        }],
+        quantities: names
+            .into_iter()
+            .zip(values)
+            .map(|((name, unit, allowed), values)| Quantity {
+                name: name.into(),
+                unit: unit.into(),
+                values,
+                allowed,
+            })
+            .collect(),
+        time,
+    }
+}
+
+/// Adds the figures of spec §5 (paper Figs. 6–9), the balance summary and the animation of
+/// the lift to `run`.
 pub fn extend(problem: &Lifting, run: &mut Run) -> Result<(), RunError> {
     let sol = &run.solution;
     let b = balance(problem, sol, 601);
@@ -893,6 +973,7 @@ pub fn extend(problem: &Lifting, run: &mut Run) -> Result<(), RunError> {
     }
     run.figures.extend(out);
     run.report = summary_text(&b, &problem.params);
+    run.animation = Some(animation(problem, &run.solution));
     Ok(())
 }
 
