@@ -48,6 +48,16 @@ if [[ "${1:-}" == "--lifting" ]]; then
         tail -n 6 "$tmp/lifting.stderr"
     } > book/src/generated/lifting-log.txt
     cp "$tmp/lifting.stdout" book/src/generated/lifting-summary.txt
+    # Its report.html as Chromium draws it, the motion at t = 0.6 s, and the motion as
+    # OpenSim poses model.osim (book/src/looking-at-a-solution.md).
+    chromium --headless --no-sandbox --disable-gpu --disable-background-networking \
+        --disable-component-update --disable-sync --no-first-run \
+        --user-data-dir="$tmp/chromium" --window-size=1000,1700 --virtual-time-budget=2000 \
+        --screenshot="$repo/book/src/figures/lifting/report.png" \
+        "file://$tmp/out/lifting/report.html#t=0.6" 2> /dev/null
+    peer/opensim-check --figure book/src/figures/lifting/opensim-postures.svg "$tmp/out/lifting" \
+        > book/src/generated/opensim-check.txt
+    sed -i "s|$tmp/||g" book/src/generated/opensim-check.txt
     rm book/src/generated/lifting-solve.txt
     # The paper variant (seconds), solved where the collocation solution above was written
     # so that its summary shows the two side by side; and its non-uniqueness (five guesses).

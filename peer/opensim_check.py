@@ -21,6 +21,9 @@ import sys
 
 import opensim as osim
 
+# OpenSim would otherwise leave an opensim.log beside the model.
+osim.Logger.removeFileSink()
+
 
 def table(path):
     """An OpenSim TimeSeriesTable (OpenSim's own reader of the storage format)."""
@@ -57,10 +60,41 @@ class Checks:
             self.failed.append(name)
 
 
+def draw(path, postures, version, frames=8):
+    """The chain from the ground origin through every body origin, at `frames` instants
+    (light = early, dark = late), as OpenSim computed them: an SVG with equal axes."""
+    n = len(postures)
+    picks = [postures[round(k * (n - 1) / (frames - 1))] for k in range(frames)]
+    xs = [x for _, pts in picks for x, _ in pts]
+    ys = [y for _, pts in picks for _, y in pts]
+    pad, scale = 0.1, 300.0
+    x0, y1 = min(xs) - pad, max(ys) + pad
+    w = max((max(xs) + pad - x0) * scale, 420.0)
+    h = (y1 - min(min(ys), 0.0) + pad) * scale + 30
+    px = lambda x, y: f"{(x - x0) * scale:.1f},{(y1 - y) * scale + 30:.1f}"
+    out = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{w:.0f}" height="{h:.0f}">',
+           '<rect width="100%" height="100%" fill="white"/>',
+           f'<text x="8" y="20" font-family="sans-serif" font-size="14">model.osim in the states '
+           f'of states.sto, posed by OpenSim {version.split("-")[0]}</text>',
+           f'<polyline points="{px(x0, 0)} {px(x0 + w / scale, 0)}" stroke="black" fill="none"/>']
+    for k, (t, pts) in enumerate(picks):
+        s = k / (frames - 1)
+        c = tuple(round(a + s * (b - a)) for a, b in zip((150, 185, 235), (10, 25, 90)))
+        color = f"rgb{c}"
+        out.append(f'<polyline points="{" ".join(px(x, y) for x, y in pts)}" stroke="{color}" '
+                   f'stroke-width="3" fill="none" stroke-linejoin="round"/>')
+        out.append(f'<circle cx="{px(*pts[-1]).split(",")[0]}" cy="{px(*pts[-1]).split(",")[1]}" '
+                   f'r="4" fill="{color}"><title>wrist, t = {t:.2f} s</title></circle>')
+    out.append("</svg>")
+    with open(path, "w") as f:
+        f.write("\n".join(out) + "\n")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("dir")
     ap.add_argument("--tol", type=float, default=1e-6, help="joint moments, N m")
+    ap.add_argument("--figure", help="also draw the postures OpenSim puts the model in (SVG)")
     args = ap.parse_args()
     d = args.dir
     path = lambda f: os.path.join(d, f)
@@ -107,6 +141,7 @@ def main():
     pos_err, com_err = 0.0, 0.0
     bodies = [model.getBodySet().get(i) for i in range(model.getBodySet().getSize())]
     frame_bodies = [b for b in bodies if b.getName() + "_x" in plabels]
+    postures = []
     for i, t in enumerate(stimes):
         state.setTime(t)
         for k, c in enumerate(coords):
@@ -127,6 +162,8 @@ def main():
             ex = abs(p.get(0) - prows[i][plabels.index(b.getName() + "_x")])
             ey = abs(p.get(1) - prows[i][plabels.index(b.getName() + "_y")])
             pos_err = max(pos_err, ex, ey)
+        origins = [b.getPositionInGround(state) for b in frame_bodies]
+        postures.append((t, [(0.0, 0.0)] + [(o.get(0), o.get(1)) for o in origins]))
         com = model.calcMassCenterPosition(state)
         com_err = max(com_err, abs(com.get(0) - prows[i][plabels.index("com_x")]),
                       abs(com.get(1) - prows[i][plabels.index("com_y")]))
@@ -143,6 +180,9 @@ def main():
     if len(frame_bodies) * 2 + 2 != len(plabels):
         print(f"  [FAIL] positions.sto has columns without an OpenSim body: {plabels}")
         checks.failed.append("positions columns")
+    if args.figure:
+        draw(args.figure, postures, osim.GetVersion())
+        print(f"  postures as OpenSim poses them: {args.figure}")
     if checks.failed:
         print(f"opensim-check: {len(checks.failed)} check(s) failed: {', '.join(checks.failed)}")
         sys.exit(1)

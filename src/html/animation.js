@@ -115,7 +115,9 @@
   }
   play.addEventListener("click", () => setPlaying(!playing));
   slider.addEventListener("input", () => { setPlaying(false); show(Number(slider.value)); });
-  show(t0);
+  // A link to report.html#t=0.6 opens the motion at that instant.
+  const start = /^#t=([0-9.]+)$/.exec(window.location.hash);
+  show(start ? Number(start[1]) : t0);
 
   window.predynReport = {
     errors,
