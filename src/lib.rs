@@ -64,6 +64,8 @@ pub mod transcription;
 #[cfg(feature = "app")]
 pub mod cli;
 #[cfg(feature = "app")]
+pub mod html;
+#[cfg(feature = "app")]
 pub mod log;
 #[cfg(feature = "app")]
 pub mod plot;

@@ -30,6 +30,11 @@ pub struct Run {
     pub figures: Vec<(String, String)>,
     /// Problem-specific text printed after the summary.
     pub report: String,
+    /// Further files to write beside the solution, `(file name, contents)`: e.g. the
+    /// OpenSim model and motion of a multibody problem.
+    pub files: Vec<(String, String)>,
+    /// The motion to animate in `report.html` (a multibody problem's).
+    pub animation: Option<crate::html::Animation>,
 }
 
 /// Errors that stop a run before or after the solve (a failed solve is a status, not this).
@@ -49,6 +54,8 @@ pub enum RunError {
     Output(#[from] SolutionError),
     #[error("cannot draw figure {name}: {message}")]
     Plot { name: String, message: String },
+    #[error("OpenSim export: {0}")]
+    Export(#[from] crate::multibody::opensim::ExportError),
 }
 
 impl From<Error> for RunError {
@@ -184,16 +191,19 @@ fn finish(solution: Solution) -> Result<Run, RunError> {
         solution,
         figures: vec![("trajectory.svg".into(), svg)],
         report: String::new(),
+        files: Vec::new(),
+        animation: None,
     })
 }
 
-/// Writes the solution, the CSV and every figure into `dir`.
+/// Writes the solution, the CSV, every figure, every further file and the HTML report
+/// ([`crate::html::write`]) into `dir`.
 pub fn write(run: &Run, dir: &Path) -> Result<(), RunError> {
     run.solution.write(dir)?;
-    for (name, svg) in &run.figures {
-        crate::solution::write_atomic(&dir.join(name), svg.as_bytes())?;
+    for (name, text) in run.figures.iter().chain(&run.files) {
+        crate::solution::write_atomic(&dir.join(name), text.as_bytes())?;
     }
-    Ok(())
+    crate::html::write(run, dir)
 }
 
 #[cfg(test)]
