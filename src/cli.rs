@@ -29,47 +29,7 @@ pub enum Command {
     /// List the registered problems.
     List,
     /// Solve a problem and write solution.json, trajectory.csv, figures and report.html.
-    Solve {
-        /// Problem name (see `predyn list`).
-        name: String,
-        /// Collocation method: hs (Hermite–Simpson) or trap (trapezoidal).
-        #[arg(long)]
-        method: Option<String>,
-        /// Number of mesh intervals; a list such as 50,200 solves on each mesh in turn, each
-        /// from the last one's solution (mesh sequencing), and writes the last. One mesh at
-        /// least twice as fine as the problem's default mesh is solved from the default
-        /// mesh's solution (unless --direct or --guess).
-        #[arg(long, short = 'n', value_delimiter = ',')]
-        intervals: Vec<usize>,
-        /// Solve the one mesh of --intervals from the problem's guess, without solving the
-        /// problem's default mesh first.
-        #[arg(long)]
-        direct: bool,
-        /// Start from this solution of the same problem (a solution.json, or the directory
-        /// `predyn solve` wrote it to) instead of the problem's guess; any mesh and method.
-        #[arg(long)]
-        guess: Option<PathBuf>,
-        /// Output directory (default out/NAME; out/NAME-VARIANT for a variant other than the
-        /// problem's default).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// TOML file overriding the problem's parameters.
-        #[arg(long)]
-        params: Option<PathBuf>,
-        /// Alternative formulation offered by the problem (lifting: collocation, its default,
-        /// or paper).
-        #[arg(long)]
-        variant: Option<String>,
-        /// KKT tolerance.
-        #[arg(long, default_value_t = 1e-8)]
-        tol: f64,
-        /// Maximum SQP iterations.
-        #[arg(long, default_value_t = SqpSettings::default().max_iter)]
-        max_iter: usize,
-        /// No iteration log.
-        #[arg(long)]
-        quiet: bool,
-    },
+    Solve(SolveArgs),
     /// Read back and validate a solution directory (or solution.json), print its summary.
     Show {
         /// A directory written by `predyn solve`, or its solution.json.
@@ -82,6 +42,50 @@ pub enum Command {
     /// Solve every reference problem and print the markdown comparison page
     /// (book/src/reference-problems.md).
     Table,
+}
+
+/// The arguments of `predyn solve`.
+#[derive(clap::Args, Debug)]
+pub struct SolveArgs {
+    /// Problem name (see `predyn list`).
+    name: String,
+    /// Collocation method: hs (Hermite–Simpson) or trap (trapezoidal).
+    #[arg(long)]
+    method: Option<String>,
+    /// Number of mesh intervals; a list such as 50,200 solves on each mesh in turn, each
+    /// from the last one's solution (mesh sequencing), and writes the last. One mesh at
+    /// least twice as fine as the problem's default mesh is solved from the default
+    /// mesh's solution (unless --direct or --guess).
+    #[arg(long, short = 'n', value_delimiter = ',')]
+    intervals: Vec<usize>,
+    /// Solve the one mesh of --intervals from the problem's guess, without solving the
+    /// problem's default mesh first.
+    #[arg(long)]
+    direct: bool,
+    /// Start from this solution of the same problem (a solution.json, or the directory
+    /// `predyn solve` wrote it to) instead of the problem's guess; any mesh and method.
+    #[arg(long)]
+    guess: Option<PathBuf>,
+    /// Output directory (default out/NAME; out/NAME-VARIANT for a variant other than the
+    /// problem's default).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// TOML file overriding the problem's parameters.
+    #[arg(long)]
+    params: Option<PathBuf>,
+    /// Alternative formulation offered by the problem (lifting: collocation, its default,
+    /// or paper).
+    #[arg(long)]
+    variant: Option<String>,
+    /// KKT tolerance.
+    #[arg(long, default_value_t = 1e-8)]
+    tol: f64,
+    /// Maximum SQP iterations.
+    #[arg(long, default_value_t = SqpSettings::default().max_iter)]
+    max_iter: usize,
+    /// No iteration log.
+    #[arg(long)]
+    quiet: bool,
 }
 
 /// Runs the command line; the exit code is 0 on success, 2 when a solve did not converge,
@@ -138,114 +142,116 @@ fn execute(cmd: Command) -> Result<ExitCode, RunError> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Command::Solve {
-            name,
-            method,
-            intervals,
-            direct,
-            guess,
-            out,
-            params,
-            variant,
-            tol,
-            max_iter,
-            quiet,
-        } => {
-            let entry = problems::find(&name)?;
-            // A variant is checked before anything is written; one without a collocation
-            // mesh refuses the mesh options rather than ignoring them.
-            let variants = problems::variants(&name);
-            if !variants.is_empty() {
-                let v = problems::check_variant(&name, variants, variant.as_deref())?;
-                let meshless = variants.iter().any(|d| d.name == v && !d.mesh);
-                if meshless && (method.is_some() || !intervals.is_empty() || direct) {
-                    return Err(RunError::Option(format!(
-                        "--method, --intervals and --direct do not apply to variant '{v}' of '{name}': it is not transcribed by collocation on a mesh"
-                    )));
-                }
-            }
-            let method = match method {
-                Some(m) => m.parse::<Method>().map_err(RunError::Option)?,
-                None => entry.method,
-            };
-            let mut meshes = if intervals.is_empty() {
-                vec![entry.intervals]
-            } else {
-                intervals
-            };
-            if let Some(&bad) = meshes.iter().find(|&&n| n == 0 || n > MAX_INTERVALS) {
-                return Err(RunError::Option(format!(
-                    "--intervals must be between 1 and {MAX_INTERVALS}, got {bad}"
-                )));
-            }
-            let intervals = meshes.pop().expect("at least one mesh");
-            if direct && (!meshes.is_empty() || guess.is_some()) {
-                return Err(RunError::Option(
-                    "--direct solves one mesh from the problem's guess: it does not take a list of meshes or --guess".into(),
-                ));
-            }
-            if meshes.is_empty() && guess.is_none() && !direct {
-                meshes = run::default_sequence(entry.intervals, intervals);
-            }
-            let guess = guess.map(|p| Solution::read(&p)).transpose()?;
-            if !(tol > 0.0 && tol < 1.0) {
-                return Err(RunError::Option(format!(
-                    "--tol must be in (0, 1), got {tol}"
-                )));
-            }
-            // A variant other than the default writes beside the default, not over it.
-            let dir = out.unwrap_or_else(|| {
-                let default = variants.first().map(|d| d.name);
-                match variant.as_deref() {
-                    Some(v) if Some(v) != default => {
-                        PathBuf::from("out").join(format!("{name}-{v}"))
-                    }
-                    _ => PathBuf::from("out").join(&name),
-                }
-            });
-            // Fail before a long solve if the results could not be written.
-            std::fs::create_dir_all(&dir).map_err(|e| {
-                RunError::Option(format!(
-                    "output directory {} cannot be created: {e}",
-                    dir.display()
-                ))
-            })?;
-            let probe = dir.join(".predyn-write-test");
-            std::fs::write(&probe, b"").map_err(|e| {
-                RunError::Option(format!(
-                    "output directory {} is not writable: {e}",
-                    dir.display()
-                ))
-            })?;
-            let _ = std::fs::remove_file(&probe);
-            let opts = SolveOptions {
-                solve: Options {
-                    method,
-                    intervals,
-                    coarse: meshes,
-                    start: guess,
-                    sqp: SqpSettings {
-                        tol,
-                        max_iter,
-                        ..Default::default()
-                    },
-                },
-                params,
-                variant,
-                quiet,
-            };
-            let run = (entry.run)(&opts)?;
-            run::write(&run, &dir)?;
-            print!("{}", run.solution.summary());
-            if !run.report.is_empty() {
-                print!("{}", run.report);
-            }
-            println!("  results written to {}/", dir.display());
-            Ok(if run.solution.status.is_success() {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(2)
-            })
+        Command::Solve(args) => solve(args),
+    }
+}
+
+/// `predyn solve`: checks the options against the problem, solves it and writes its files.
+fn solve(args: SolveArgs) -> Result<ExitCode, RunError> {
+    let SolveArgs {
+        name,
+        method,
+        intervals,
+        direct,
+        guess,
+        out,
+        params,
+        variant,
+        tol,
+        max_iter,
+        quiet,
+    } = args;
+    let entry = problems::find(&name)?;
+    // A variant is checked before anything is written; one without a collocation
+    // mesh refuses the mesh options rather than ignoring them.
+    let variants = problems::variants(&name);
+    if !variants.is_empty() {
+        let v = problems::check_variant(&name, variants, variant.as_deref())?;
+        let meshless = variants.iter().any(|d| d.name == v && !d.mesh);
+        if meshless && (method.is_some() || !intervals.is_empty() || direct) {
+            return Err(RunError::Option(format!(
+                "--method, --intervals and --direct do not apply to variant '{v}' of '{name}': it is not transcribed by collocation on a mesh"
+            )));
         }
     }
+    let method = match method {
+        Some(m) => m.parse::<Method>().map_err(RunError::Option)?,
+        None => entry.method,
+    };
+    let mut meshes = if intervals.is_empty() {
+        vec![entry.intervals]
+    } else {
+        intervals
+    };
+    if let Some(&bad) = meshes.iter().find(|&&n| n == 0 || n > MAX_INTERVALS) {
+        return Err(RunError::Option(format!(
+            "--intervals must be between 1 and {MAX_INTERVALS}, got {bad}"
+        )));
+    }
+    let intervals = meshes.pop().expect("at least one mesh");
+    if direct && (!meshes.is_empty() || guess.is_some()) {
+        return Err(RunError::Option(
+            "--direct solves one mesh from the problem's guess: it does not take a list of meshes or --guess".into(),
+        ));
+    }
+    if meshes.is_empty() && guess.is_none() && !direct {
+        meshes = run::default_sequence(entry.intervals, intervals);
+    }
+    let guess = guess.map(|p| Solution::read(&p)).transpose()?;
+    if !(tol > 0.0 && tol < 1.0) {
+        return Err(RunError::Option(format!(
+            "--tol must be in (0, 1), got {tol}"
+        )));
+    }
+    // A variant other than the default writes beside the default, not over it.
+    let dir = out.unwrap_or_else(|| {
+        let default = variants.first().map(|d| d.name);
+        match variant.as_deref() {
+            Some(v) if Some(v) != default => PathBuf::from("out").join(format!("{name}-{v}")),
+            _ => PathBuf::from("out").join(&name),
+        }
+    });
+    // Fail before a long solve if the results could not be written.
+    std::fs::create_dir_all(&dir).map_err(|e| {
+        RunError::Option(format!(
+            "output directory {} cannot be created: {e}",
+            dir.display()
+        ))
+    })?;
+    let probe = dir.join(".predyn-write-test");
+    std::fs::write(&probe, b"").map_err(|e| {
+        RunError::Option(format!(
+            "output directory {} is not writable: {e}",
+            dir.display()
+        ))
+    })?;
+    let _ = std::fs::remove_file(&probe);
+    let opts = SolveOptions {
+        solve: Options {
+            method,
+            intervals,
+            coarse: meshes,
+            start: guess,
+            sqp: SqpSettings {
+                tol,
+                max_iter,
+                ..Default::default()
+            },
+        },
+        params,
+        variant,
+        quiet,
+    };
+    let run = (entry.run)(&opts)?;
+    run::write(&run, &dir)?;
+    print!("{}", run.solution.summary());
+    if !run.report.is_empty() {
+        print!("{}", run.report);
+    }
+    println!("  results written to {}/", dir.display());
+    Ok(if run.solution.status.is_success() {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(2)
+    })
 }
